@@ -73,3 +73,34 @@ def test_comparison_kinematic_planner_against_ruckig(kr210, paper):
     i = 1
     assert res.duration == pytest.approx(
         _ruckig_duration([dq[i]], [kr210.v_max[i]], [kr210.a_max[i]], [kr210.j_max[i]]), rel=1e-6)
+
+
+def _blend_chains(robot, paper):
+    """The paper's trajectories through their Table 1 via-points and through seeded random ones."""
+    from viaopt.report.paper import PAPER_VIAS
+
+    traj, _ = paper
+    rng = np.random.default_rng(7)
+    chains = []
+    for name, (qa, qb) in traj.items():
+        pv = PAPER_VIAS[name]
+        for via_deg, v in ((pv["energy"], pv["v"]), (pv["time"], 100.0)):
+            via = np.clip(np.radians(via_deg), robot.q_min + 1e-6, robot.q_max - 1e-6)
+            chains.append((qa, [motion(via, vel=v, approximate=True), motion(qb, vel=v)]))
+        for _ in range(3):
+            via = np.clip(0.5 * (qa + qb) + rng.normal(0.0, 0.4, qa.size), robot.q_min + 1e-6, robot.q_max - 1e-6)
+            chains.append((qa, [motion(via, vel=rng.uniform(40, 100), approximate=True), motion(qb)]))
+    return chains
+
+
+def test_comparison_blend_search_against_bisection_of_full_checks(kr210, paper):
+    """The blend start found by bisecting the deciding samples (confirmed by full checks) equals the
+    one a plain bisection of full window checks finds, on 20 blends of T1–T4."""
+    from viaopt.planning import ControllerPlanner
+
+    fast, reference = ControllerPlanner(), ControllerPlanner()
+    reference._reference_search = True
+    for start, motions in _blend_chains(kr210, paper):
+        a, b = fast.plan(kr210, start, motions), reference.plan(kr210, start, motions)
+        assert a.duration == pytest.approx(b.duration, abs=1e-5)
+        assert a.motions[0].blend_overlap_s == pytest.approx(b.motions[0].blend_overlap_s, abs=1e-5)

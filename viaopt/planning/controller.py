@@ -143,6 +143,9 @@ class ControllerPlanner:
     """The KR C4-like PTP planner (see the module docstring).  ``plan`` returns a PlanResult."""
 
     name = "controller"
+    #: Refine blend starts by bisecting full checks instead of the deciding samples (slow; the
+    #: reference the comparison tests hold :func:`_refine_crossing` to).
+    _reference_search = False
 
     def __init__(self, options: ControllerOptions | None = None, **kw):
         self.options = replace(options or ControllerOptions(), **kw)
@@ -242,30 +245,20 @@ class ControllerPlanner:
         return _SegPlan(q_a, dq, prof, None, lead + 1, "torque", how, axis + 1, kappa, lam, ratio)
 
     # ------------------------------------------------------------------ blends
-    def _blend_violation(self, robot: Robot, q_start: np.ndarray, segs: list[Segment], t_lo: float,
-                         t_hi: float, vlim: np.ndarray, alim: np.ndarray) -> float:
-        """max(|qd|/vlim, torque ratio/target) − 1 over [t_lo, t_hi] of the superposition (and
-        |qdd|/alim with ``blend_acceleration_limit``)."""
-        if t_hi <= t_lo:
-            return -1.0
-        n = self.options.blend_samples
-        t = t_lo + (t_hi - t_lo) * (np.arange(n + 1) / n)
-        # the superposed profiles' phase boundaries inside the window (where peaks sit)
-        ev = np.concatenate([sg.t0 + sg.profile.boundaries for sg in segs])
-        t = np.sort(np.concatenate([t, ev[(ev > t_lo) & (ev < t_hi)]]))
-        traj = SegmentTrajectory(q0=q_start, segments=tuple(segs), duration=max(s.t_end for s in segs))
-        q, qd, qdd, _ = traj.at_full(t)
-        # between these samples the superposed acceleration is linear, so an axis' velocity peaks
-        # exactly where its acceleration crosses zero: sample there (the velocity check is exact);
-        # an axis reversing in the blend: Coulomb friction flips within a few ms, so the torque
-        # peaks just after the velocity's zero crossing; sample there too
-        tv = _zero_crossings(t, qd)
-        extra = np.concatenate([_zero_crossings(t, qdd),
-                                (tv[:, None] + np.array([0.0, 5e-4, 1e-3, 2e-3, 3e-3, 5e-3, 8e-3])[None, :]).ravel()])
-        if extra.size:
-            extra = extra[(extra > t_lo) & (extra < t_hi)]
-            t = np.sort(np.concatenate([t, extra]))
-            q, qd, qdd, _ = traj.at_full(t)
+    def _blend_check_values(self, robot: Robot, q0: np.ndarray, moving: list[Segment], nxt: _SegPlan, prof,
+                            t: np.ndarray, u: np.ndarray, vlim: np.ndarray, alim: np.ndarray):
+        """The superposition at times t [s] (N,) with the next segment started at u [s] (N,): q, qd,
+        qdd (N, n) and the check value m (N,) = max(|qd|/vlim, |qdd|/alim, torque ratio/target)."""
+        q = np.broadcast_to(q0, (t.size, q0.size)).copy()
+        qd = np.zeros_like(q)
+        qdd = np.zeros_like(q)
+        for dq, pr, local in [(sg.dq, sg.profile, t - sg.t0) for sg in moving] + [(nxt.dq, prof, t - u)]:
+            sp, sv, sa, _ = pr.at(local)
+            if sp.ndim == 1:
+                sp, sv, sa = sp[:, None], sv[:, None], sa[:, None]
+            q += sp * dq
+            qd += sv * dq
+            qdd += sa * dq
         m = (np.abs(qd) / vlim).max(axis=1)
         acc_limit = self.options.blend_acceleration_limit
         if acc_limit if acc_limit is not None else robot.blend_acceleration_limit:
@@ -275,7 +268,133 @@ class ControllerPlanner:
             st = dyn.motor_state(robot, q, qd, qdd, self.options.temperature_C)
             tr = dyn.torque_ratio(robot, st.tau, st.gear)
             m = np.maximum(m, tr.max(axis=1) / self.options.torque_target)
-        return _peak(t, m) - 1.0
+        return q, qd, qdd, m
+
+    def _blend_violations(self, robot: Robot, q0: np.ndarray, moving: list[Segment], nxt: _SegPlan,
+                          prof, starts, t_hi: float, vlim: np.ndarray, alim: np.ndarray,
+                          spacing: float):
+        """max(|qd|/vlim, torque ratio/target) − 1 of a blend (and |qdd|/alim with
+        ``blend_acceleration_limit``), for each start time of the next segment.
+
+        The superposition is ``q0 + Σ s_k Δq_k`` of the segments ``moving`` (those still moving at the
+        earliest start; the ones already over are folded into ``q0`` [rad]) and the next segment
+        (``nxt``'s line with profile ``prof``) started at ``starts`` [s], (J,), over the window
+        [start, ``t_hi``].  Samples per start: the start itself, every ``t_hi − k·spacing`` inside the
+        window (a grid anchored at the window's end, so the samples do not move with the start and
+        their number is proportional to the window: the check is continuous in the start), the
+        profiles' phase boundaries in the window (where the superposed acceleration peaks: it is
+        linear between them, so every velocity peak sits where an acceleration crosses zero, also
+        sampled: the velocity check is exact) and, after an axis' velocity reversal, a few samples
+        where Coulomb friction flips.  All starts are checked in one vectorized pass.
+
+        Returns the violations (J,) and the samples (t [s], start index, m, relative) sorted by start
+        and time, ``relative`` marking the samples that move with the start (the start itself and the
+        next segment's phase boundaries).
+        """
+        u = np.atleast_1d(np.asarray(starts, dtype=float))
+        out = np.full(u.size, -1.0)
+        live = np.flatnonzero(u < t_hi)
+        if live.size == 0:
+            return out, None
+        ul = u[live]
+        J = ul.size
+        n_grid = np.floor((t_hi - ul) / spacing * (1.0 - 1e-12)).astype(int) + 1
+        grid = t_hi - spacing * np.arange(int(n_grid.max()))
+        ev = np.concatenate([sg.t0 + sg.profile.boundaries for sg in moving])
+        ev_next = ul[:, None] + prof.boundaries[None, :]
+        col = np.arange(J)[:, None]
+        parts = [  # (times (J, k), mask, moves with the start)
+            (ul[:, None], np.ones((J, 1), bool), True),
+            (np.broadcast_to(grid, (J, grid.size)), np.arange(grid.size)[None, :] < n_grid[:, None], False),
+            (np.broadcast_to(ev, (J, ev.size)), (ev[None, :] > ul[:, None]) & (ev[None, :] < t_hi), False),
+            (ev_next, (ev_next > ul[:, None]) & (ev_next < t_hi), True)]
+        t = np.concatenate([pt[mk] for pt, mk, _ in parts])
+        g = np.concatenate([np.broadcast_to(col, pt.shape)[mk] for pt, mk, _ in parts])
+        rel = np.concatenate([np.full(int(mk.sum()), r) for _, mk, r in parts])
+        order = np.lexsort((t, g))
+        t, g, rel = t[order], g[order], rel[order]
+        q, qd, qdd, m = self._blend_check_values(robot, q0, moving, nxt, prof, t, ul[g], vlim, alim)
+        # extra samples: where an axis' acceleration crosses zero (its velocity peaks: linear
+        # between these samples, so exact) and just after a velocity reversal (Coulomb flips)
+        same = (g[1:] == g[:-1])[:, None]
+
+        def crossings(y):
+            k, i = np.nonzero((np.sign(y[1:]) * np.sign(y[:-1]) < 0) & same)
+            return t[k] + (t[k + 1] - t[k]) * y[k, i] / (y[k, i] - y[k + 1, i]), g[k]
+
+        tv, gv = crossings(qd)
+        ta, ga = crossings(qdd)
+        te = np.concatenate([ta, (tv[:, None] + _FLIP_OFFSETS_S[None, :]).ravel()])
+        ge = np.concatenate([ga, np.repeat(gv, _FLIP_OFFSETS_S.size)])
+        keep = (te > ul[ge]) & (te < t_hi)
+        if keep.any():
+            te, ge = te[keep], ge[keep]
+            me = self._blend_check_values(robot, q0, moving, nxt, prof, te, ul[ge], vlim, alim)[3]
+            t, g = np.concatenate([t, te]), np.concatenate([g, ge])
+            m, rel = np.concatenate([m, me]), np.concatenate([rel, np.zeros(te.size, bool)])
+            order = np.lexsort((t, g))
+            t, g, m, rel = t[order], g[order], m[order], rel[order]
+        out[live] = _group_peaks(t, m, g, J) - 1.0
+        return out, (t, live[g], m, rel)
+
+    def _blend_start(self, robot: Robot, q_start: np.ndarray, segs: list[Segment], nxt: _SegPlan, k: int,
+                     t_b: float, seg_end: float, vlim: np.ndarray, alim: np.ndarray):
+        """Where the next segment starts in a C_PTP blend: (start time [s], replacement plan or None).
+
+        ``segs`` are the segments planned so far (all started at or before ``t_b``), ``nxt`` the next
+        segment's plan, ``t_b`` its earliest start (the approximation point) and ``seg_end`` the end of
+        the segment it blends out of."""
+        window_end = max(sg.t_end for sg in segs)  # while an earlier segment still moves
+        # segments that are over before the earliest start only shift the configuration
+        q0 = q_start + sum((sg.dq for sg in segs if sg.t_end <= t_b), np.zeros_like(q_start))
+        moving = [sg for sg in segs if sg.t_end > t_b]
+        spacing = (window_end - t_b) / self.options.blend_samples
+
+        def full(us, prof=nxt.profile):
+            return self._blend_violations(robot, q0, moving, nxt, prof, us, window_end, vlim, alim, spacing)
+
+        rule = self.options.blend_rule or robot.blend_rule
+        if rule == "none":
+            return t_b, None
+        if rule == "replan":
+            def viol_lam(lam):
+                return full(t_b, nxt.profile if lam == 1.0 else nxt.profile.scaled_in_time(lam))[0][0]
+
+            if viol_lam(1.0) <= 0:
+                return t_b, None
+            if viol_lam(4.0) <= 0:
+                lam = _admissible_root(viol_lam, 1.0, 4.0, 1e-9)
+                return t_b, replace(nxt, profile=nxt.profile.scaled_in_time(lam), lam=nxt.lam * lam,
+                                    adaptation="blend-time-scale")
+            # no stretch suffices: postpone as with "delay"
+
+        # The blend may start at θ (0: earliest, 1: exact stop) when every later start is also
+        # admissible: scan down from the exact stop (θ = 1 − 2^-j, j = 10 … 1, then 0) to the first
+        # violation, then refine that crossing.  (The admissible set can have holes; taking its top
+        # component keeps the travel time continuous in the targets.)  The scan's starts are checked
+        # in one pass.
+        theta = np.array([1.0] + [1.0 - 0.5**j for j in range(10, 0, -1)] + [0.0])
+        f, samples = full(t_b + theta * (seg_end - t_b))
+        bad = np.flatnonzero(f > 0)
+        if bad.size == 0:
+            return t_b, None
+        i = int(bad[0])
+        if i == 0:  # even the exact stop breaks a limit (an earlier segment still moving): no blend
+            return seg_end, None
+        t, g, m, rel = samples
+        u_bad, u_good = t_b + theta[i] * (seg_end - t_b), t_b + theta[i - 1] * (seg_end - t_b)
+
+        def values(tu):
+            return self._blend_check_values(robot, q0, moving, nxt, nxt.profile, *tu, vlim, alim)[3]
+
+        # 1e-6 of the blend window: far below the optimizer's finite-difference scale
+        xtol = 1e-6 * (seg_end - t_b)
+        if self._reference_search:  # the plain bisection of full checks (the comparison tests' reference)
+            return _admissible_root(lambda x: full(np.array([x]))[0][0], u_bad, u_good, xtol), None
+        u = _refine_crossing(full, values, u_bad, u_good,
+                             [(x, (t[g == j], m[g == j], rel[g == j])) for x, j in ((u_bad, i), (u_good, i - 1))],
+                             window_end, xtol)
+        return u, None
 
     # ------------------------------------------------------------------ sequence
     def plan(self, robot: Robot, start, motions: Sequence[Motion]) -> PlanResult:
@@ -324,69 +443,9 @@ class ControllerPlanner:
             nm = motions[k + 1]
             vlim = robot.v_max * np.maximum(m.vel_percent, nm.vel_percent) / 100.0 * (1 + 1e-9)
             alim = robot.a_max * np.maximum(m.acc_percent, nm.acc_percent) / 100.0 * (1 + 1e-9)
-
-            q_start = np.asarray(start, float)
-
-            def viol(theta, _t_b=t_b, _end=seg_end, _nxt=nxt, _k=k, _q=q_start, _vl=vlim, _al=alim):
-                t0n = _t_b + theta * (_end - _t_b)
-                trial = segs + [Segment(_nxt.q_a, _nxt.dq, _nxt.profile, t0n, _k + 1, _nxt.coeffs)]
-                window_end = max(sg.t_end for sg in segs)  # while an earlier segment still moves
-                return self._blend_violation(robot, _q, trial, t0n, window_end, _vl, _al)
-
-            rule = self.options.blend_rule or robot.blend_rule
-            if rule in ("none", "replan"):
-                stretched = None
-                if rule == "replan":
-                    def viol_lam(lam, _t_b=t_b, _nxt=nxt, _k=k, _q=q_start, _vl=vlim, _al=alim):
-                        prof = _nxt.profile if lam == 1.0 else _nxt.profile.scaled_in_time(lam)
-                        trial = segs + [Segment(_nxt.q_a, _nxt.dq, prof, _t_b, _k + 1, _nxt.coeffs)]
-                        window_end = max(sg.t_end for sg in segs)
-                        return self._blend_violation(robot, _q, trial, _t_b, window_end, _vl, _al)
-
-                    if viol_lam(1.0) > 0:
-                        if viol_lam(4.0) <= 0:
-                            lam = brentq(viol_lam, 1.0, 4.0, xtol=1e-9, rtol=1e-10)
-                            step = 1e-9
-                            while viol_lam(lam) > 0 and lam < 4.0:
-                                lam = min(4.0, lam + step)
-                                step *= 2.0
-                            stretched = replace(nxt, profile=nxt.profile.scaled_in_time(lam), lam=nxt.lam * lam,
-                                                adaptation="blend-time-scale")
-                        else:
-                            stretched = False  # no stretch suffices: postpone as with "delay"
-                if stretched is not False:
-                    if stretched is not None:
-                        plans[k + 1] = stretched
-                    t = t_b
-                    overlaps[k] = max(seg_end - t, 0.0)
-                    continue
-
-            memo: dict[float, float] = {}
-
-            def viol_memo(theta, _f=viol, _m=memo):
-                if theta not in _m:
-                    _m[theta] = _f(theta)
-                return _m[theta]
-
-            # The blend may start at θ (0: earliest, 1: exact stop) when every later start is also
-            # admissible: scan down from the exact stop (θ = 1 − 2^-j) to the first violation, then
-            # refine that crossing.  (The admissible set can have holes; taking its top component
-            # keeps the travel time continuous in the targets.)
-            theta = 0.0
-            upper = 1.0
-            for j in list(range(10, 0, -1)) + [None]:
-                x = 0.0 if j is None else 1.0 - 0.5**j
-                if viol_memo(x) > 0:
-                    # 1e-6 of the blend window: far below the optimizer's finite-difference scale
-                    theta = brentq(viol_memo, x, upper, xtol=1e-6, rtol=1e-10) if viol_memo(upper) < 0 else upper
-                    # the root is within xtol of the crossing, on either side: step to the admissible one
-                    step = 1e-6
-                    while viol_memo(theta) > 0 and theta < upper:
-                        theta = min(upper, theta + step)
-                        step *= 2.0
-                    break
-                upper = x
-            t = t_b + theta * (seg_end - t_b)
+            t, stretched = self._blend_start(robot, np.asarray(start, float), segs, nxt, k, t_b, seg_end, vlim, alim)
+            if stretched is not None:
+                plans[k + 1] = stretched
             overlaps[k] = max(seg_end - t, 0.0)
 
         duration = max([s.t_end for s in segs] + [h.t1 for h in holds] + [t, 0.0])
@@ -404,10 +463,116 @@ class ControllerPlanner:
                           extra={"segments": plans})
 
 
-def _zero_crossings(t: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Times [s] where a column of samples y (N, n) changes sign, linear between samples t (N,)."""
-    k, i = np.nonzero(np.sign(y[1:]) * np.sign(y[:-1]) < 0)
-    return t[k] + (t[k + 1] - t[k]) * y[k, i] / (y[k, i] - y[k + 1, i])
+#: Extra torque samples after an axis' velocity reversal in a blend [s] (Coulomb friction flips there).
+_FLIP_OFFSETS_S = np.array([0.0, 5e-4, 1e-3, 2e-3, 3e-3, 5e-3, 8e-3])
+
+
+def _admissible_root(f, bad: float, good: float, xtol: float) -> float:
+    """The admissible end of a bracket [bad, good] (either order) of ``f``, bisected below ``xtol``.
+
+    ``f(bad) > 0 >= f(good)``; returns a point with ``f <= 0`` within ``xtol`` of a crossing.
+    Bisection, not Brent's method: the violation is a maximum over samples, so its slope jumps where
+    the binding sample changes (often at the crossing itself: on the admissible side a plateau just
+    below zero where a motion runs at its own limit, on the other the superposition's rising peak),
+    and it jumps where a velocity reversal enters the window.  On the benchmark's blends Brent's
+    method took 11–37 evaluations after the scan, a secant on the violating side 5–27, bisection a
+    fixed 9–19 (a bracket of 2^-j to 1e-6).
+    """
+    while abs(good - bad) > xtol:
+        c = 0.5 * (bad + good)
+        if f(c) > 0:
+            bad = c
+        else:
+            good = c
+    return good
+
+
+def _refine_crossing(full, values, u_bad: float, u_good: float, samples, t_hi: float, xtol: float,
+                     rounds: int = 4) -> float:
+    """The admissible end of a bracket [u_bad, u_good] of blend starts [s] (a violation at u_bad,
+    none at u_good), bisected below ``xtol`` [s].
+
+    Each full check samples the whole window (about 40 samples, crossings located, RNEA at each),
+    and bisection needs about 20 of them.  Here the bisection runs on the samples that decide: those
+    within 0.1 of the worst at either end of the bracket, with their neighbours (for the peak's
+    parabola): the samples fixed in time stay where they are, those that move with the start (the
+    start itself, the next segment's phase boundaries) keep their offset.  Its final bracket is then
+    confirmed by one full check of both ends; where the full check disagrees, the bracket keeps
+    what is known, the samples that decide there join the set, and the bisection goes on.  When
+    every sign agrees this is exactly the full bisection, at the cost of two full checks.
+
+    ``full(us)`` checks starts us (J,) and returns (violations (J,), samples (t, start index, m,
+    relative)); ``values((t, u))`` gives the check values m at times t with the next segment started
+    at u (both (N,)); ``samples`` is a list of (u, (t, m, relative)) of full checks already made;
+    ``t_hi`` [s] the window's end.
+    """
+    fixed, offset = np.empty(0), np.empty(0)
+
+    def add(pass_samples):
+        nonlocal fixed, offset
+        for u, (t, m, rel) in pass_samples:
+            if t.size == 0:
+                continue
+            near = m >= m.max() - 0.1
+            near = near | np.r_[near[1:], False] | np.r_[False, near[:-1]]
+            fixed = np.union1d(fixed, t[near & ~rel])
+            offset = np.union1d(offset, t[near & rel] - u)
+
+    def sub(u):
+        ts = np.concatenate([fixed[fixed >= u], u + offset])
+        ts = np.unique(ts[ts <= t_hi])
+        if ts.size == 0:
+            return -1.0
+        return _peak(ts, values((ts, np.full(ts.size, u)))) - 1.0
+
+    add(samples)
+    for _ in range(rounds):
+        a, b = u_bad, u_good
+        while b - a > xtol:
+            c = 0.5 * (a + b)
+            if sub(c) > 0:
+                a = c
+            else:
+                b = c
+        us = np.array([a, b])
+        f, (ts, gs, ms, rs) = full(us)
+        bad_a, good_b = a == u_bad or f[0] > 0, b == u_good or f[1] <= 0
+        if bad_a and good_b:
+            return b
+        if f[1] <= 0:
+            u_good = b
+        else:
+            u_bad = b
+        if f[0] > 0:
+            u_bad = max(u_bad, a)
+        else:
+            u_good = min(u_good, a)
+        add([(us[j], (ts[gs == j], ms[gs == j], rs[gs == j])) for j in (0, 1)])
+        if u_good - u_bad <= xtol:
+            return u_good
+    return _admissible_root(lambda x: full(np.array([x]))[0][0], u_bad, u_good, xtol)
+
+
+def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray, n_groups: int) -> np.ndarray:
+    """:func:`_peak` of each group of samples, shape (n_groups,): samples sorted by group ``g``
+    (0 … n_groups − 1, each present) and by time ``t`` [s] within it."""
+    first = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
+    last = np.r_[first[1:], g.size] - 1
+    k = np.lexsort((-m, g))[first]  # the best sample of each group
+    y1 = m[k]
+    has = (k > first) & (k < last)
+    k0, k2 = np.where(has, k - 1, k), np.where(has, k + 1, k)
+    d0, d1 = t[k] - t[k0], t[k2] - t[k]
+    ok = has & (d0 > 0) & (d1 > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s0 = (y1 - m[k0]) / d0
+        s1 = (m[k2] - y1) / d1
+        c = (s1 - s0) / (d0 + d1)
+        b = s0 + c * d0
+        x = -b / (2 * c)
+        top = y1 + b * x + c * x * x
+    ok &= (c < 0) & (-d0 <= x) & (x <= d1)
+    return np.where(ok, np.maximum(y1, top), y1)
 
 
 def _peak(t: np.ndarray, m: np.ndarray) -> float:
