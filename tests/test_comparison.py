@@ -94,13 +94,13 @@ def _blend_chains(robot, paper):
 
 
 def test_comparison_blend_search_against_bisection_of_full_checks(kr210, paper):
-    """The blend start found by bisecting the deciding samples (confirmed by full checks) equals the
-    one a plain bisection of full window checks finds, on 20 blends of T1–T4."""
+    """The blend search that follows three bisection levels per vectorized pass finds the start a
+    plain bisection of single window checks finds, on 20 blends of T1–T4."""
     from viaopt.planning import ControllerPlanner
 
     fast, reference = ControllerPlanner(), ControllerPlanner()
-    reference._reference_search = True
+    reference._bisection_levels = 1
     for start, motions in _blend_chains(kr210, paper):
         a, b = fast.plan(kr210, start, motions), reference.plan(kr210, start, motions)
-        assert a.duration == pytest.approx(b.duration, abs=1e-5)
-        assert a.motions[0].blend_overlap_s == pytest.approx(b.motions[0].blend_overlap_s, abs=1e-5)
+        assert a.duration == pytest.approx(b.duration, rel=1e-12)
+        assert a.motions[0].blend_overlap_s == pytest.approx(b.motions[0].blend_overlap_s, rel=1e-9, abs=1e-12)

@@ -143,9 +143,9 @@ class ControllerPlanner:
     """The KR C4-like PTP planner (see the module docstring).  ``plan`` returns a PlanResult."""
 
     name = "controller"
-    #: Refine blend starts by bisecting full checks instead of the deciding samples (slow; the
-    #: reference the comparison tests hold :func:`_refine_crossing` to).
-    _reference_search = False
+    #: Bisection levels per vectorized pass of the blend search (1: plain bisection, the reference
+    #: the comparison tests hold the default to; same result, more calls).
+    _bisection_levels = 3
 
     def __init__(self, options: ControllerOptions | None = None, **kw):
         self.options = replace(options or ControllerOptions(), **kw)
@@ -245,10 +245,10 @@ class ControllerPlanner:
         return _SegPlan(q_a, dq, prof, None, lead + 1, "torque", how, axis + 1, kappa, lam, ratio)
 
     # ------------------------------------------------------------------ blends
-    def _blend_check_values(self, robot: Robot, q0: np.ndarray, moving: list[Segment], nxt: _SegPlan, prof,
-                            t: np.ndarray, u: np.ndarray, vlim: np.ndarray, alim: np.ndarray):
-        """The superposition at times t [s] (N,) with the next segment started at u [s] (N,): q, qd,
-        qdd (N, n) and the check value m (N,) = max(|qd|/vlim, |qdd|/alim, torque ratio/target)."""
+    def _superposition(self, q0: np.ndarray, moving: list[Segment], nxt: _SegPlan, prof, t: np.ndarray,
+                       u: np.ndarray):
+        """q [rad], qd [rad/s], qdd [rad/s²] (N, n) of the blend at times t [s] (N,), the next segment
+        started at u [s] (N,)."""
         q = np.broadcast_to(q0, (t.size, q0.size)).copy()
         qd = np.zeros_like(q)
         qdd = np.zeros_like(q)
@@ -259,16 +259,7 @@ class ControllerPlanner:
             q += sp * dq
             qd += sv * dq
             qdd += sa * dq
-        m = (np.abs(qd) / vlim).max(axis=1)
-        acc_limit = self.options.blend_acceleration_limit
-        if acc_limit if acc_limit is not None else robot.blend_acceleration_limit:
-            m = np.maximum(m, (np.abs(qdd) / alim).max(axis=1))
-        m = m / self.options.blend_margin
-        if self.options.policy != "none" and (self.options.blend_rule or robot.blend_rule) != "kinematic":
-            st = dyn.motor_state(robot, q, qd, qdd, self.options.temperature_C)
-            tr = dyn.torque_ratio(robot, st.tau, st.gear)
-            m = np.maximum(m, tr.max(axis=1) / self.options.torque_target)
-        return q, qd, qdd, m
+        return q, qd, qdd
 
     def _blend_violations(self, robot: Robot, q0: np.ndarray, moving: list[Segment], nxt: _SegPlan,
                           prof, starts, t_hi: float, vlim: np.ndarray, alim: np.ndarray,
@@ -285,17 +276,15 @@ class ControllerPlanner:
         profiles' phase boundaries in the window (where the superposed acceleration peaks: it is
         linear between them, so every velocity peak sits where an acceleration crosses zero, also
         sampled: the velocity check is exact) and, after an axis' velocity reversal, a few samples
-        where Coulomb friction flips.  All starts are checked in one vectorized pass.
-
-        Returns the violations (J,) and the samples (t [s], start index, m, relative) sorted by start
-        and time, ``relative`` marking the samples that move with the start (the start itself and the
-        next segment's phase boundaries).
+        where Coulomb friction flips.  All starts are checked in one vectorized pass; the torques of
+        a start are computed only where its kinematic limits hold (where they do not, the returned
+        violation is the kinematic one: positive, a lower bound, which is all the search needs).
         """
         u = np.atleast_1d(np.asarray(starts, dtype=float))
         out = np.full(u.size, -1.0)
         live = np.flatnonzero(u < t_hi)
         if live.size == 0:
-            return out, None
+            return out
         ul = u[live]
         J = ul.size
         n_grid = np.floor((t_hi - ul) / spacing * (1.0 - 1e-12)).astype(int) + 1
@@ -303,17 +292,16 @@ class ControllerPlanner:
         ev = np.concatenate([sg.t0 + sg.profile.boundaries for sg in moving])
         ev_next = ul[:, None] + prof.boundaries[None, :]
         col = np.arange(J)[:, None]
-        parts = [  # (times (J, k), mask, moves with the start)
-            (ul[:, None], np.ones((J, 1), bool), True),
-            (np.broadcast_to(grid, (J, grid.size)), np.arange(grid.size)[None, :] < n_grid[:, None], False),
-            (np.broadcast_to(ev, (J, ev.size)), (ev[None, :] > ul[:, None]) & (ev[None, :] < t_hi), False),
-            (ev_next, (ev_next > ul[:, None]) & (ev_next < t_hi), True)]
-        t = np.concatenate([pt[mk] for pt, mk, _ in parts])
-        g = np.concatenate([np.broadcast_to(col, pt.shape)[mk] for pt, mk, _ in parts])
-        rel = np.concatenate([np.full(int(mk.sum()), r) for _, mk, r in parts])
+        parts = [  # (times (J, k), mask)
+            (ul[:, None], np.ones((J, 1), bool)),
+            (np.broadcast_to(grid, (J, grid.size)), np.arange(grid.size)[None, :] < n_grid[:, None]),
+            (np.broadcast_to(ev, (J, ev.size)), (ev[None, :] > ul[:, None]) & (ev[None, :] < t_hi)),
+            (ev_next, (ev_next > ul[:, None]) & (ev_next < t_hi))]
+        t = np.concatenate([pt[mk] for pt, mk in parts])
+        g = np.concatenate([np.broadcast_to(col, pt.shape)[mk] for pt, mk in parts])
         order = np.lexsort((t, g))
-        t, g, rel = t[order], g[order], rel[order]
-        q, qd, qdd, m = self._blend_check_values(robot, q0, moving, nxt, prof, t, ul[g], vlim, alim)
+        t, g = t[order], g[order]
+        q, qd, qdd = self._superposition(q0, moving, nxt, prof, t, ul[g])
         # extra samples: where an axis' acceleration crosses zero (its velocity peaks: linear
         # between these samples, so exact) and just after a velocity reversal (Coulomb flips)
         same = (g[1:] == g[:-1])[:, None]
@@ -329,13 +317,28 @@ class ControllerPlanner:
         keep = (te > ul[ge]) & (te < t_hi)
         if keep.any():
             te, ge = te[keep], ge[keep]
-            me = self._blend_check_values(robot, q0, moving, nxt, prof, te, ul[ge], vlim, alim)[3]
-            t, g = np.concatenate([t, te]), np.concatenate([g, ge])
-            m, rel = np.concatenate([m, me]), np.concatenate([rel, np.zeros(te.size, bool)])
-            order = np.lexsort((t, g))
-            t, g, m, rel = t[order], g[order], m[order], rel[order]
-        out[live] = _group_peaks(t, m, g, J) - 1.0
-        return out, (t, live[g], m, rel)
+            qe, qde, qdde = self._superposition(q0, moving, nxt, prof, te, ul[ge])
+            order = np.lexsort((np.concatenate([t, te]), np.concatenate([g, ge])))
+            t, g = np.concatenate([t, te])[order], np.concatenate([g, ge])[order]
+            q, qd, qdd = (np.concatenate([x, y])[order] for x, y in ((q, qe), (qd, qde), (qdd, qdde)))
+        m = (np.abs(qd) / vlim).max(axis=1)
+        acc_limit = self.options.blend_acceleration_limit
+        if acc_limit if acc_limit is not None else robot.blend_acceleration_limit:
+            m = np.maximum(m, (np.abs(qdd) / alim).max(axis=1))
+        m = m / self.options.blend_margin
+        viol = _group_peaks(t, m, g, J) - 1.0
+        if self.options.policy != "none" and (self.options.blend_rule or robot.blend_rule) != "kinematic":
+            # torques only where the kinematic limits hold: elsewhere the sign is already known
+            open_ = viol <= 0
+            sel = open_[g]
+            if sel.any():
+                st = dyn.motor_state(robot, q[sel], qd[sel], qdd[sel], self.options.temperature_C)
+                tr = dyn.torque_ratio(robot, st.tau, st.gear).max(axis=1) / self.options.torque_target
+                gs = g[sel]
+                viol[open_] = _group_peaks(t[sel], np.maximum(m[sel], tr), np.searchsorted(np.flatnonzero(open_), gs),
+                                           int(open_.sum())) - 1.0
+        out[live] = viol
+        return out
 
     def _blend_start(self, robot: Robot, q_start: np.ndarray, segs: list[Segment], nxt: _SegPlan, k: int,
                      t_b: float, seg_end: float, vlim: np.ndarray, alim: np.ndarray):
@@ -357,12 +360,13 @@ class ControllerPlanner:
         if rule == "none":
             return t_b, None
         if rule == "replan":
-            def viol_lam(lam):
-                return full(t_b, nxt.profile if lam == 1.0 else nxt.profile.scaled_in_time(lam))[0][0]
+            def viol_lam(lams):
+                return np.array([full(t_b, nxt.profile if lam == 1.0 else nxt.profile.scaled_in_time(lam))[0]
+                                 for lam in np.atleast_1d(lams)])
 
-            if viol_lam(1.0) <= 0:
+            if viol_lam(1.0)[0] <= 0:
                 return t_b, None
-            if viol_lam(4.0) <= 0:
+            if viol_lam(4.0)[0] <= 0:
                 lam = _admissible_root(viol_lam, 1.0, 4.0, 1e-9)
                 return t_b, replace(nxt, profile=nxt.profile.scaled_in_time(lam), lam=nxt.lam * lam,
                                     adaptation="blend-time-scale")
@@ -370,31 +374,21 @@ class ControllerPlanner:
 
         # The blend may start at θ (0: earliest, 1: exact stop) when every later start is also
         # admissible: scan down from the exact stop (θ = 1 − 2^-j, j = 10 … 1, then 0) to the first
-        # violation, then refine that crossing.  (The admissible set can have holes; taking its top
+        # violation, then bisect that crossing.  (The admissible set can have holes; taking its top
         # component keeps the travel time continuous in the targets.)  The scan's starts are checked
-        # in one pass.
+        # in one pass, the bisection's three levels at a time.
         theta = np.array([1.0] + [1.0 - 0.5**j for j in range(10, 0, -1)] + [0.0])
-        f, samples = full(t_b + theta * (seg_end - t_b))
+        f = full(t_b + theta * (seg_end - t_b))
         bad = np.flatnonzero(f > 0)
         if bad.size == 0:
             return t_b, None
         i = int(bad[0])
         if i == 0:  # even the exact stop breaks a limit (an earlier segment still moving): no blend
             return seg_end, None
-        t, g, m, rel = samples
-        u_bad, u_good = t_b + theta[i] * (seg_end - t_b), t_b + theta[i - 1] * (seg_end - t_b)
-
-        def values(tu):
-            return self._blend_check_values(robot, q0, moving, nxt, nxt.profile, *tu, vlim, alim)[3]
-
         # 1e-6 of the blend window: far below the optimizer's finite-difference scale
-        xtol = 1e-6 * (seg_end - t_b)
-        if self._reference_search:  # the plain bisection of full checks (the comparison tests' reference)
-            return _admissible_root(lambda x: full(np.array([x]))[0][0], u_bad, u_good, xtol), None
-        u = _refine_crossing(full, values, u_bad, u_good,
-                             [(x, (t[g == j], m[g == j], rel[g == j])) for x, j in ((u_bad, i), (u_good, i - 1))],
-                             window_end, xtol)
-        return u, None
+        th = _admissible_root(lambda x: full(t_b + x * (seg_end - t_b)), theta[i], theta[i - 1], 1e-6,
+                              levels_per_pass=self._bisection_levels)
+        return t_b + th * (seg_end - t_b), None
 
     # ------------------------------------------------------------------ sequence
     def plan(self, robot: Robot, start, motions: Sequence[Motion]) -> PlanResult:
@@ -467,90 +461,40 @@ class ControllerPlanner:
 _FLIP_OFFSETS_S = np.array([0.0, 5e-4, 1e-3, 2e-3, 3e-3, 5e-3, 8e-3])
 
 
-def _admissible_root(f, bad: float, good: float, xtol: float) -> float:
+def _admissible_root(f, bad: float, good: float, xtol: float, levels_per_pass: int = 1) -> float:
     """The admissible end of a bracket [bad, good] (either order) of ``f``, bisected below ``xtol``.
 
-    ``f(bad) > 0 >= f(good)``; returns a point with ``f <= 0`` within ``xtol`` of a crossing.
-    Bisection, not Brent's method: the violation is a maximum over samples, so its slope jumps where
-    the binding sample changes (often at the crossing itself: on the admissible side a plateau just
-    below zero where a motion runs at its own limit, on the other the superposition's rising peak),
-    and it jumps where a velocity reversal enters the window.  On the benchmark's blends Brent's
-    method took 11–37 evaluations after the scan, a secant on the violating side 5–27, bisection a
-    fixed 9–19 (a bracket of 2^-j to 1e-6).
+    ``f(xs)`` takes points (J,) and returns values (J,); ``f(bad) > 0 >= f(good)``.  Returns the
+    bisection's admissible end (``f <= 0``, within ``xtol`` of a crossing).  With
+    ``levels_per_pass`` L > 1 each call of ``f`` checks the 2^L − 1 points that split the bracket
+    into 2^L equal parts and the bisection's next L steps are followed on their signs: the same
+    result (every point the bisection could visit is checked) with L times fewer calls, for a
+    vectorized ``f``.
+
+    Bisection, not Brent's method: the violation of a blend is a maximum over samples, so its slope
+    jumps where the binding sample changes (often at the crossing itself: on the admissible side a
+    plateau just below zero where a motion runs at its own limit, on the other the superposition's
+    rising peak), and it jumps where a velocity reversal enters the window.  On the benchmark's
+    blends Brent's method took 11–37 evaluations after the scan, bisection a fixed 9–19.
     """
-    while abs(good - bad) > xtol:
-        c = 0.5 * (bad + good)
-        if f(c) > 0:
-            bad = c
-        else:
-            good = c
-    return good
-
-
-def _refine_crossing(full, values, u_bad: float, u_good: float, samples, t_hi: float, xtol: float,
-                     rounds: int = 4) -> float:
-    """The admissible end of a bracket [u_bad, u_good] of blend starts [s] (a violation at u_bad,
-    none at u_good), bisected below ``xtol`` [s].
-
-    Each full check samples the whole window (about 40 samples, crossings located, RNEA at each),
-    and bisection needs about 20 of them.  Here the bisection runs on the samples that decide: those
-    within 0.1 of the worst at either end of the bracket, with their neighbours (for the peak's
-    parabola): the samples fixed in time stay where they are, those that move with the start (the
-    start itself, the next segment's phase boundaries) keep their offset.  Its final bracket is then
-    confirmed by one full check of both ends; where the full check disagrees, the bracket keeps
-    what is known, the samples that decide there join the set, and the bisection goes on.  When
-    every sign agrees this is exactly the full bisection, at the cost of two full checks.
-
-    ``full(us)`` checks starts us (J,) and returns (violations (J,), samples (t, start index, m,
-    relative)); ``values((t, u))`` gives the check values m at times t with the next segment started
-    at u (both (N,)); ``samples`` is a list of (u, (t, m, relative)) of full checks already made;
-    ``t_hi`` [s] the window's end.
-    """
-    fixed, offset = np.empty(0), np.empty(0)
-
-    def add(pass_samples):
-        nonlocal fixed, offset
-        for u, (t, m, rel) in pass_samples:
-            if t.size == 0:
-                continue
-            near = m >= m.max() - 0.1
-            near = near | np.r_[near[1:], False] | np.r_[False, near[:-1]]
-            fixed = np.union1d(fixed, t[near & ~rel])
-            offset = np.union1d(offset, t[near & rel] - u)
-
-    def sub(u):
-        ts = np.concatenate([fixed[fixed >= u], u + offset])
-        ts = np.unique(ts[ts <= t_hi])
-        if ts.size == 0:
-            return -1.0
-        return _peak(ts, values((ts, np.full(ts.size, u)))) - 1.0
-
-    add(samples)
-    for _ in range(rounds):
-        a, b = u_bad, u_good
-        while b - a > xtol:
-            c = 0.5 * (a + b)
-            if sub(c) > 0:
-                a = c
+    width = abs(good - bad)
+    while width > xtol:
+        levels = 1
+        while levels < levels_per_pass and width / 2.0**levels > xtol:
+            levels += 1
+        n = 2**levels
+        xs = bad + (good - bad) * (np.arange(1, n) / n)
+        fx = np.asarray(f(xs))
+        lo, hi = 0, n
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if fx[mid - 1] > 0:
+                lo = mid
             else:
-                b = c
-        us = np.array([a, b])
-        f, (ts, gs, ms, rs) = full(us)
-        bad_a, good_b = a == u_bad or f[0] > 0, b == u_good or f[1] <= 0
-        if bad_a and good_b:
-            return b
-        if f[1] <= 0:
-            u_good = b
-        else:
-            u_bad = b
-        if f[0] > 0:
-            u_bad = max(u_bad, a)
-        else:
-            u_good = min(u_good, a)
-        add([(us[j], (ts[gs == j], ms[gs == j], rs[gs == j])) for j in (0, 1)])
-        if u_good - u_bad <= xtol:
-            return u_good
-    return _admissible_root(lambda x: full(np.array([x]))[0][0], u_bad, u_good, xtol)
+                hi = mid
+        bad, good = (xs[lo - 1] if lo > 0 else bad), (xs[hi - 1] if hi < n else good)
+        width = abs(good - bad)
+    return good
 
 
 def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray, n_groups: int) -> np.ndarray:
