@@ -245,101 +245,6 @@ class ControllerPlanner:
         return _SegPlan(q_a, dq, prof, None, lead + 1, "torque", how, axis + 1, kappa, lam, ratio)
 
     # ------------------------------------------------------------------ blends
-    def _superposition(self, q0: np.ndarray, moving: list[Segment], nxt: _SegPlan, prof, t: np.ndarray,
-                       u: np.ndarray):
-        """q [rad], qd [rad/s], qdd [rad/s²] (N, n) of the blend at times t [s] (N,), the next segment
-        started at u [s] (N,)."""
-        q = np.broadcast_to(q0, (t.size, q0.size)).copy()
-        qd = np.zeros_like(q)
-        qdd = np.zeros_like(q)
-        for dq, pr, local in [(sg.dq, sg.profile, t - sg.t0) for sg in moving] + [(nxt.dq, prof, t - u)]:
-            sp, sv, sa, _ = pr.at(local)
-            if sp.ndim == 1:
-                sp, sv, sa = sp[:, None], sv[:, None], sa[:, None]
-            q += sp * dq
-            qd += sv * dq
-            qdd += sa * dq
-        return q, qd, qdd
-
-    def _blend_violations(self, robot: Robot, q0: np.ndarray, moving: list[Segment], nxt: _SegPlan,
-                          prof, starts, t_hi: float, vlim: np.ndarray, alim: np.ndarray,
-                          spacing: float):
-        """max(|qd|/vlim, torque ratio/target) − 1 of a blend (and |qdd|/alim with
-        ``blend_acceleration_limit``), for each start time of the next segment.
-
-        The superposition is ``q0 + Σ s_k Δq_k`` of the segments ``moving`` (those still moving at the
-        earliest start; the ones already over are folded into ``q0`` [rad]) and the next segment
-        (``nxt``'s line with profile ``prof``) started at ``starts`` [s], (J,), over the window
-        [start, ``t_hi``].  Samples per start: the start itself, every ``t_hi − k·spacing`` inside the
-        window (a grid anchored at the window's end, so the samples do not move with the start and
-        their number is proportional to the window: the check is continuous in the start), the
-        profiles' phase boundaries in the window (where the superposed acceleration peaks: it is
-        linear between them, so every velocity peak sits where an acceleration crosses zero, also
-        sampled: the velocity check is exact) and, after an axis' velocity reversal, a few samples
-        where Coulomb friction flips.  All starts are checked in one vectorized pass; the torques of
-        a start are computed only where its kinematic limits hold (where they do not, the returned
-        violation is the kinematic one: positive, a lower bound, which is all the search needs).
-        """
-        u = np.atleast_1d(np.asarray(starts, dtype=float))
-        out = np.full(u.size, -1.0)
-        live = np.flatnonzero(u < t_hi)
-        if live.size == 0:
-            return out
-        ul = u[live]
-        J = ul.size
-        n_grid = np.floor((t_hi - ul) / spacing * (1.0 - 1e-12)).astype(int) + 1
-        grid = t_hi - spacing * np.arange(int(n_grid.max()))
-        ev = np.concatenate([sg.t0 + sg.profile.boundaries for sg in moving])
-        ev_next = ul[:, None] + prof.boundaries[None, :]
-        col = np.arange(J)[:, None]
-        parts = [  # (times (J, k), mask)
-            (ul[:, None], np.ones((J, 1), bool)),
-            (np.broadcast_to(grid, (J, grid.size)), np.arange(grid.size)[None, :] < n_grid[:, None]),
-            (np.broadcast_to(ev, (J, ev.size)), (ev[None, :] > ul[:, None]) & (ev[None, :] < t_hi)),
-            (ev_next, (ev_next > ul[:, None]) & (ev_next < t_hi))]
-        t = np.concatenate([pt[mk] for pt, mk in parts])
-        g = np.concatenate([np.broadcast_to(col, pt.shape)[mk] for pt, mk in parts])
-        order = np.lexsort((t, g))
-        t, g = t[order], g[order]
-        q, qd, qdd = self._superposition(q0, moving, nxt, prof, t, ul[g])
-        # extra samples: where an axis' acceleration crosses zero (its velocity peaks: linear
-        # between these samples, so exact) and just after a velocity reversal (Coulomb flips)
-        same = (g[1:] == g[:-1])[:, None]
-
-        def crossings(y):
-            k, i = np.nonzero((np.sign(y[1:]) * np.sign(y[:-1]) < 0) & same)
-            return t[k] + (t[k + 1] - t[k]) * y[k, i] / (y[k, i] - y[k + 1, i]), g[k]
-
-        tv, gv = crossings(qd)
-        ta, ga = crossings(qdd)
-        te = np.concatenate([ta, (tv[:, None] + _FLIP_OFFSETS_S[None, :]).ravel()])
-        ge = np.concatenate([ga, np.repeat(gv, _FLIP_OFFSETS_S.size)])
-        keep = (te > ul[ge]) & (te < t_hi)
-        if keep.any():
-            te, ge = te[keep], ge[keep]
-            qe, qde, qdde = self._superposition(q0, moving, nxt, prof, te, ul[ge])
-            order = np.lexsort((np.concatenate([t, te]), np.concatenate([g, ge])))
-            t, g = np.concatenate([t, te])[order], np.concatenate([g, ge])[order]
-            q, qd, qdd = (np.concatenate([x, y])[order] for x, y in ((q, qe), (qd, qde), (qdd, qdde)))
-        m = (np.abs(qd) / vlim).max(axis=1)
-        acc_limit = self.options.blend_acceleration_limit
-        if acc_limit if acc_limit is not None else robot.blend_acceleration_limit:
-            m = np.maximum(m, (np.abs(qdd) / alim).max(axis=1))
-        m = m / self.options.blend_margin
-        viol = _group_peaks(t, m, g, J) - 1.0
-        if self.options.policy != "none" and (self.options.blend_rule or robot.blend_rule) != "kinematic":
-            # torques only where the kinematic limits hold: elsewhere the sign is already known
-            open_ = viol <= 0
-            sel = open_[g]
-            if sel.any():
-                st = dyn.motor_state(robot, q[sel], qd[sel], qdd[sel], self.options.temperature_C)
-                tr = dyn.torque_ratio(robot, st.tau, st.gear).max(axis=1) / self.options.torque_target
-                gs = g[sel]
-                viol[open_] = _group_peaks(t[sel], np.maximum(m[sel], tr), np.searchsorted(np.flatnonzero(open_), gs),
-                                           int(open_.sum())) - 1.0
-        out[live] = viol
-        return out
-
     def _blend_start(self, robot: Robot, q_start: np.ndarray, segs: list[Segment], nxt: _SegPlan, k: int,
                      t_b: float, seg_end: float, vlim: np.ndarray, alim: np.ndarray):
         """Where the next segment starts in a C_PTP blend: (start time [s], replacement plan or None).
@@ -351,18 +256,26 @@ class ControllerPlanner:
         # segments that are over before the earliest start only shift the configuration
         q0 = q_start + sum((sg.dq for sg in segs if sg.t_end <= t_b), np.zeros_like(q_start))
         moving = [sg for sg in segs if sg.t_end > t_b]
-        spacing = (window_end - t_b) / self.options.blend_samples
+        opts = self.options
+        torque = opts.policy != "none" and (opts.blend_rule or robot.blend_rule) != "kinematic"
+        acc_limit = opts.blend_acceleration_limit
+        acc_limit = acc_limit if acc_limit is not None else robot.blend_acceleration_limit
 
-        def full(us, prof=nxt.profile):
-            return self._blend_violations(robot, q0, moving, nxt, prof, us, window_end, vlim, alim, spacing)
+        def check(prof):
+            return _BlendCheck(robot, q0, moving, nxt.dq, prof, window_end, vlim, alim if acc_limit else None,
+                               opts.blend_margin, opts.torque_target if torque else None, opts.temperature_C,
+                               (window_end - t_b) / opts.blend_samples)
 
-        rule = self.options.blend_rule or robot.blend_rule
+        rule = opts.blend_rule or robot.blend_rule
         if rule == "none":
             return t_b, None
         if rule == "replan":
             def viol_lam(lams):
-                return np.array([full(t_b, nxt.profile if lam == 1.0 else nxt.profile.scaled_in_time(lam))[0]
-                                 for lam in np.atleast_1d(lams)])
+                out = []
+                for lam in np.atleast_1d(lams):
+                    c = check(nxt.profile if lam == 1.0 else nxt.profile.scaled_in_time(lam))
+                    out.append(c.violation(c.samples([t_b]), 0))
+                return np.array(out)
 
             if viol_lam(1.0)[0] <= 0:
                 return t_b, None
@@ -375,20 +288,25 @@ class ControllerPlanner:
         # The blend may start at θ (0: earliest, 1: exact stop) when every later start is also
         # admissible: scan down from the exact stop (θ = 1 − 2^-j, j = 10 … 1, then 0) to the first
         # violation, then bisect that crossing.  (The admissible set can have holes; taking its top
-        # component keeps the travel time continuous in the targets.)  The scan's starts are checked
-        # in one pass, the bisection's three levels at a time.
+        # component keeps the travel time continuous in the targets.)  The scan's starts are sampled
+        # in one pass, the bisection's next levels likewise; torques only where a sign needs them.
+        c = check(nxt.profile)
+        span = seg_end - t_b
         theta = np.array([1.0] + [1.0 - 0.5**j for j in range(10, 0, -1)] + [0.0])
-        f = full(t_b + theta * (seg_end - t_b))
-        bad = np.flatnonzero(f > 0)
-        if bad.size == 0:
+        scan = c.samples(t_b + theta * span)
+        i = next((j for j in range(theta.size) if c.violation(scan, j) > 0), None)
+        if i is None:
             return t_b, None
-        i = int(bad[0])
         if i == 0:  # even the exact stop breaks a limit (an earlier segment still moving): no blend
             return seg_end, None
+
+        def signs(xs):
+            smp = c.samples(t_b + np.asarray(xs) * span)
+            return lambda j: c.violation(smp, j) > 0
+
         # 1e-6 of the blend window: far below the optimizer's finite-difference scale
-        th = _admissible_root(lambda x: full(t_b + x * (seg_end - t_b)), theta[i], theta[i - 1], 1e-6,
-                              levels_per_pass=self._bisection_levels)
-        return t_b + th * (seg_end - t_b), None
+        th = _bisect(signs, theta[i], theta[i - 1], 1e-6, self._bisection_levels)
+        return t_b + th * span, None
 
     # ------------------------------------------------------------------ sequence
     def plan(self, robot: Robot, start, motions: Sequence[Motion]) -> PlanResult:
@@ -461,15 +379,15 @@ class ControllerPlanner:
 _FLIP_OFFSETS_S = np.array([0.0, 5e-4, 1e-3, 2e-3, 3e-3, 5e-3, 8e-3])
 
 
-def _admissible_root(f, bad: float, good: float, xtol: float, levels_per_pass: int = 1) -> float:
-    """The admissible end of a bracket [bad, good] (either order) of ``f``, bisected below ``xtol``.
+def _bisect(signs, bad: float, good: float, xtol: float, levels_per_pass: int = 1) -> float:
+    """The admissible end of a bracket [bad, good] (either order), bisected below ``xtol``.
 
-    ``f(xs)`` takes points (J,) and returns values (J,); ``f(bad) > 0 >= f(good)``.  Returns the
-    bisection's admissible end (``f <= 0``, within ``xtol`` of a crossing).  With
-    ``levels_per_pass`` L > 1 each call of ``f`` checks the 2^L − 1 points that split the bracket
-    into 2^L equal parts and the bisection's next L steps are followed on their signs: the same
-    result (every point the bisection could visit is checked) with L times fewer calls, for a
-    vectorized ``f``.
+    ``signs(xs)`` prepares points xs (J,) and returns ``is_bad(j)``, True where point j violates;
+    ``bad`` violates, ``good`` does not.  Returns the bisection's admissible end (within ``xtol`` of a
+    crossing).  With ``levels_per_pass`` L > 1 each call of ``signs`` prepares the 2^L − 1 points
+    that split the bracket into 2^L equal parts and the bisection's next L steps are followed on
+    them: the same result (every point the bisection could visit is prepared), and only the L
+    points on the bisection's path are asked.
 
     Bisection, not Brent's method: the violation of a blend is a maximum over samples, so its slope
     jumps where the binding sample changes (often at the crossing itself: on the admissible side a
@@ -484,17 +402,147 @@ def _admissible_root(f, bad: float, good: float, xtol: float, levels_per_pass: i
             levels += 1
         n = 2**levels
         xs = bad + (good - bad) * (np.arange(1, n) / n)
-        fx = np.asarray(f(xs))
+        is_bad = signs(xs)
         lo, hi = 0, n
         while hi - lo > 1:
             mid = (lo + hi) // 2
-            if fx[mid - 1] > 0:
+            if is_bad(mid - 1):
                 lo = mid
             else:
                 hi = mid
         bad, good = (xs[lo - 1] if lo > 0 else bad), (xs[hi - 1] if hi < n else good)
         width = abs(good - bad)
     return good
+
+
+def _admissible_root(f, bad: float, good: float, xtol: float) -> float:
+    """:func:`_bisect` of a function ``f(xs) -> values (J,)`` (violating where > 0)."""
+    def signs(xs):
+        fx = np.asarray(f(xs))
+        return lambda j: fx[j] > 0
+
+    return _bisect(signs, bad, good, xtol)
+
+
+@dataclass
+class _BlendSamples:
+    """Samples of a blend for trial starts (see :class:`_BlendCheck`): sorted by start, then time."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    m_kin: np.ndarray  # kinematic check value per sample (N,)
+    first: np.ndarray  # first sample index of each start (J,)
+    stop: np.ndarray  # one past its last (J,)
+    kinematic: np.ndarray  # kinematic violation per start (J,); −1 for an empty window
+    full: dict  # start index → full violation (torques included), filled on demand
+
+
+class _BlendCheck:
+    """The limit check of one C_PTP blend for trial starts of the next segment.
+
+    The superposition is ``q0 + Σ s_k Δq_k`` of the segments ``moving`` (those still moving at the
+    earliest start; the ones already over are folded into ``q0`` [rad]) and the next segment (``dq``
+    [rad] with profile ``prof``) started at a trial start u [s], over the window [u, ``t_hi``].  Its
+    check value at a sample is ``max(|qd|/vlim, |qdd|/alim, torque ratio/torque_target)/margin``
+    (``alim`` None: accelerations not held; ``torque_target`` None: torques not checked), its
+    violation the samples' peak minus 1 (:func:`_peak`).
+
+    Samples per start: the start itself, every ``t_hi − k·spacing`` inside the window (a grid
+    anchored at the window's end, so the samples do not move with the start and their number is
+    proportional to the window: the check is continuous in the start), the profiles' phase
+    boundaries in the window (where the superposed acceleration peaks: it is linear between them, so
+    every velocity peak sits where an acceleration crosses zero, also sampled: the velocity check is
+    exact) and, after an axis' velocity reversal, a few samples where Coulomb friction flips.
+    :meth:`samples` prepares many starts in one vectorized pass (kinematics only);
+    :meth:`violation` adds the torques of one start when its kinematic limits hold (where they do
+    not, its violation is the kinematic one: positive, a lower bound, all a sign-based search needs).
+    """
+
+    def __init__(self, robot: Robot, q0: np.ndarray, moving: list[Segment], dq: np.ndarray, prof, t_hi: float,
+                 vlim: np.ndarray, alim: np.ndarray | None, margin: float, torque_target: float | None,
+                 temperature_C: float | None, spacing: float):
+        self.robot, self.q0, self.moving, self.dq, self.prof, self.t_hi = robot, q0, moving, dq, prof, t_hi
+        self.vlim, self.alim, self.margin, self.target = vlim, alim, margin, torque_target
+        self.temperature_C, self.spacing = temperature_C, spacing
+        self.ev = np.concatenate([sg.t0 + sg.profile.boundaries for sg in moving])
+
+    def _kinematics(self, t: np.ndarray, u: np.ndarray):
+        q = np.broadcast_to(self.q0, (t.size, self.q0.size)).copy()
+        qd = np.zeros_like(q)
+        qdd = np.zeros_like(q)
+        for dq, pr, local in [(sg.dq, sg.profile, t - sg.t0) for sg in self.moving] + [(self.dq, self.prof, t - u)]:
+            sp, sv, sa, _ = pr.at(local)
+            if sp.ndim == 1:
+                sp, sv, sa = sp[:, None], sv[:, None], sa[:, None]
+            q += sp * dq
+            qd += sv * dq
+            qdd += sa * dq
+        return q, qd, qdd
+
+    def samples(self, starts) -> _BlendSamples:
+        """Sample the blend for trial starts (J,) [s] and check its kinematic limits."""
+        u = np.atleast_1d(np.asarray(starts, dtype=float))
+        J, t_hi, ev = u.size, self.t_hi, self.ev
+        n_grid = np.maximum(np.floor((t_hi - u) / self.spacing * (1.0 - 1e-12)).astype(int) + 1, 0)
+        grid = t_hi - self.spacing * np.arange(max(int(n_grid.max()), 0))
+        ev_next = u[:, None] + self.prof.boundaries[None, :]
+        live = (u < t_hi)[:, None]
+        parts = [  # (times (J, k), mask)
+            (u[:, None], live),
+            (np.broadcast_to(grid, (J, grid.size)), np.arange(grid.size)[None, :] < n_grid[:, None]),
+            (np.broadcast_to(ev, (J, ev.size)), (ev[None, :] > u[:, None]) & (ev[None, :] < t_hi)),
+            (ev_next, (ev_next > u[:, None]) & (ev_next < t_hi))]
+        col = np.arange(J)[:, None]
+        t = np.concatenate([pt[mk] for pt, mk in parts])
+        g = np.concatenate([np.broadcast_to(col, pt.shape)[mk] for pt, mk in parts])
+        order = np.lexsort((t, g))
+        t, g = t[order], g[order]
+        q, qd, qdd = self._kinematics(t, u[g])
+        # extra samples: where an axis' acceleration crosses zero (its velocity peaks: linear
+        # between these samples, so exact) and just after a velocity reversal (Coulomb flips)
+        same = (g[1:] == g[:-1])[:, None]
+
+        def crossings(y):
+            k, i = np.nonzero((np.sign(y[1:]) * np.sign(y[:-1]) < 0) & same)
+            return t[k] + (t[k + 1] - t[k]) * y[k, i] / (y[k, i] - y[k + 1, i]), g[k]
+
+        tv, gv = crossings(qd)
+        ta, ga = crossings(qdd)
+        te = np.concatenate([ta, (tv[:, None] + _FLIP_OFFSETS_S[None, :]).ravel()])
+        ge = np.concatenate([ga, np.repeat(gv, _FLIP_OFFSETS_S.size)])
+        keep = (te > u[ge]) & (te < t_hi)
+        if keep.any():
+            te, ge = te[keep], ge[keep]
+            qe, qde, qdde = self._kinematics(te, u[ge])
+            order = np.lexsort((np.concatenate([t, te]), np.concatenate([g, ge])))
+            t, g = np.concatenate([t, te])[order], np.concatenate([g, ge])[order]
+            q, qd, qdd = (np.concatenate([x, y])[order] for x, y in ((q, qe), (qd, qde), (qdd, qdde)))
+        m = (np.abs(qd) / self.vlim).max(axis=1)
+        if self.alim is not None:
+            m = np.maximum(m, (np.abs(qdd) / self.alim).max(axis=1))
+        m = m / self.margin
+        first = np.searchsorted(g, np.arange(J), side="left")
+        stop = np.searchsorted(g, np.arange(J), side="right")
+        kin = np.full(J, -1.0)
+        has = stop > first
+        if has.any():
+            kin[has] = _group_peaks(t, m, g, J)[has] - 1.0 if has.all() else np.array(
+                [_peak(t[a:b], m[a:b]) - 1.0 for a, b in zip(first[has], stop[has])])
+        return _BlendSamples(t=t, q=q, qd=qd, qdd=qdd, m_kin=m, first=first, stop=stop, kinematic=kin, full={})
+
+    def violation(self, smp: _BlendSamples, j: int) -> float:
+        """The violation of trial start j of ``smp``: with the torques where its kinematics hold."""
+        v = float(smp.kinematic[j])
+        if v > 0 or self.target is None or smp.stop[j] == smp.first[j]:
+            return v
+        if j not in smp.full:
+            sl = slice(int(smp.first[j]), int(smp.stop[j]))
+            st = dyn.motor_state(self.robot, smp.q[sl], smp.qd[sl], smp.qdd[sl], self.temperature_C)
+            tr = dyn.torque_ratio(self.robot, st.tau, st.gear).max(axis=1) / self.target
+            smp.full[j] = _peak(smp.t[sl], np.maximum(smp.m_kin[sl], tr)) - 1.0
+        return smp.full[j]
 
 
 def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray, n_groups: int) -> np.ndarray:
