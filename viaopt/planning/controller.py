@@ -18,16 +18,21 @@
   is ``CPTP % × ½`` of its distance (100 % = half way), and at most half of the next
   motion's distance (both measured on the leading axis, in s).  The two profiles are
   superposed.  If the blend would break a velocity, acceleration or torque limit, its start is
-  delayed (continuous root finding) until it holds for that start and every later one.  The
-  check is exact for the kinematic limits: the superposed acceleration is piecewise linear, so its
-  peaks sit at the profiles' phase boundaries, which are sampled, and the velocity peak is refined
-  by a parabola; a motion that itself runs at a limit does not count as a violation.  In the
+  delayed until it holds for that start and every later one: the starts 1 − 2^-j of the way from
+  the approximation point to the exact stop (j = 10 … 1, then the approximation point itself) are
+  checked from the top down, and the crossing below the first that fails is bisected to 1e-6 of
+  that way (:class:`_BlendCheck`, :func:`_bisect`).  The check samples the window on a grid
+  anchored at its end (so the samples do not move with the trial start and their number follows
+  the window's length) plus every phase boundary and every point where an axis' superposed
+  acceleration crosses zero: it is exact for the kinematic limits, since the superposed
+  acceleration is piecewise linear, its peaks sit at the phase boundaries and the velocity peaks
+  at those zeros; a motion that itself runs at a limit does not count as a violation.  In the
   blend the jerk may reach the sum of both motions' jerks (``blend_acceleration_limit=False``
   lets the accelerations add up too, holding only the drive's hard limits, motor speed and
   torque).  The travel time is the latest segment end.
 
 Travel time and torques are continuous in targets and overrides: closed-form profiles,
-root finding to 1e-12, and phase-locked samples.
+root finding to 1e-12 (1e-6 of the blend's range for a blend start), and phase-locked samples.
 """
 
 from __future__ import annotations
