@@ -55,6 +55,9 @@ class Profile:
         return self._state()[0]
 
     def _state(self):
+        """Per-phase start states, cached: ``(tb, j, p0, v0, a0)`` with ``tb`` (8,) the phase
+        boundaries [s] and ``j``, ``p0``, ``v0``, ``a0`` (7,) each phase's jerk and its position,
+        velocity and acceleration at the phase start."""
         st = self.__dict__.get("_st")
         if st is None:
             tb = np.concatenate([[0.0], np.cumsum(self.durations)])
@@ -73,27 +76,42 @@ class Profile:
             object.__setattr__(self, "_st", st)
         return st
 
+    def _packed(self):
+        """``(T, inner, table)``: the duration [s], the 6 inner phase boundaries [s] and the
+        phase start states of :meth:`_state` stacked (5, 7) as rows ``tb[:-1], j, a0, v0, p0``,
+        so that :meth:`at` gathers once per call instead of five times (cached)."""
+        pk = self.__dict__.get("_pk")
+        if pk is None:
+            tb, j, p0, v0, a0 = self._state()
+            pk = (float(tb[-1]), tb[1:-1].copy(), np.stack([tb[:-1], j, a0, v0, p0]))
+            object.__setattr__(self, "_pk", pk)
+        return pk
+
     def at(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Position, velocity, acceleration, jerk at times t [s] (clamped: 0 before, distance after)."""
-        tb, j, p0, v0, a0 = self._state()
+        """Position, velocity, acceleration, jerk at times t [s] (clamped: 0 before, distance after).
+
+        ``t`` any shape; each output has its shape.  At a time exactly 0 every output is 0, at
+        ``duration`` or later the position is ``distance`` and the rest 0.
+        """
+        T, inner, table = self._packed()
         t = np.asarray(t, dtype=float)
-        T = tb[-1]
+        if t.ndim == 0:
+            return tuple(x[0] for x in self.at(t.reshape(1)))
         tc = np.minimum(np.maximum(t, 0.0), T)
-        k = np.searchsorted(tb[1:-1], tc, side="right")  # phase index 0..6
-        tau = tc - tb[k]
-        jj = j[k]
-        ak = a0[k]
-        vk = v0[k]
-        aa = ak + jj * tau
-        vv = vk + tau * (ak + 0.5 * jj * tau)
-        pp = p0[k] + tau * (vk + tau * (0.5 * ak + jj * tau / 6.0))
-        after = t >= T
-        if after.any() or (t <= 0.0).any():
-            inside = (t > 0.0) & ~after
-            pp = np.where(after, self.distance, np.where(inside, pp, 0.0))
-            vv = np.where(inside, vv, 0.0)
-            aa = np.where(inside, aa, 0.0)
-            jj = np.where(inside, jj, 0.0)
+        k = np.searchsorted(inner, tc, side="right")  # phase index 0..6
+        t0, jj, ak, vk, pk = table[:, k]
+        tau = tc - t0
+        jt = jj * tau
+        aa = ak + jt
+        vv = vk + tau * (ak + 0.5 * jt)
+        pp = pk + tau * (vk + tau * (0.5 * ak + jt / 6.0))
+        if t.size and not (t.min() > 0.0 and t.max() < T):  # some samples clamped (or not numbers)
+            out = ~((t > 0.0) & (t < T))
+            pp[out] = 0.0
+            pp[t >= T] = self.distance
+            vv[out] = 0.0
+            aa[out] = 0.0
+            jj = np.where(out, 0.0, jj)
         return pp, vv, aa, jj
 
     def time_at_position(self, p: float) -> float:
