@@ -16,6 +16,7 @@ Batched arrays have shape (N, n): N samples of n axes.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,23 +33,62 @@ def _as2d(x, n: int) -> np.ndarray:
     return x.reshape(-1, n) if x.ndim != 2 else x
 
 
-def rnea(robot: Robot, q, qd, qdd) -> np.ndarray:
-    """Rigid-body inverse dynamics ``M q̈ + c + g`` in axis coordinates [N·m, joint side].
+_THREAD_POOLS = threading.local()
+_POOLS_PER_THREAD = 32  # models remembered per thread, like viaopt.robot.model.work_data
 
-    Pinocchio's RNEA per sample (payload included); shapes (N, n) or (n,).
+
+def _model_pool(model):
+    """The calling thread's one-entry ``pinocchio.ModelPool`` for ``model``: the batched RNEA's
+    own copy of the model and its work data.
+
+    The pool holds a *copy* of the model, so it is checked against ``model`` on every use
+    (``Model ==`` compares every field, about 1.5 µs) and rebuilt if the model was changed.
     """
     import pinocchio as pin
 
+    cache = getattr(_THREAD_POOLS, "by_model", None)
+    if cache is None:
+        cache = _THREAD_POOLS.by_model = {}
+    hit = cache.get(id(model))
+    if hit is not None and hit[0] is model and hit[1].getModel(0) == model:
+        return hit[1]
+    if hit is None and len(cache) >= _POOLS_PER_THREAD:
+        cache.pop(next(iter(cache)))
+    pool = pin.ModelPool(model, 1)
+    cache[id(model)] = (model, pool)  # the model is kept alive, so its id is not reused meanwhile
+    return pool
+
+
+def rnea_urdf(model, qu: np.ndarray, vu: np.ndarray, au: np.ndarray) -> np.ndarray:
+    """Pinocchio's RNEA ``M q̈ + c + g`` of N samples in one call, in URDF coordinates.
+
+    ``qu``, ``vu``, ``au`` (N, nv) [rad, rad/s, rad/s²]; returns (N, nv) [N·m].  One
+    ``pinocchio.rneaInParallel`` call on one thread (the same RNEA per sample as ``pinocchio.rnea``,
+    without a Python call per sample: about half the per-sample cost of a Python loop).
+    """
+    import pinocchio as pin
+
+    N = qu.shape[0]
+    if N == 0:
+        return np.empty((0, model.nv))
+    tau = np.empty((model.nv, N), order="F")
+    # (N, nv) C-ordered arrays are (nv, N) Fortran-ordered ones: no copies
+    pin.rneaInParallel(1, _model_pool(model), np.ascontiguousarray(qu).T, np.ascontiguousarray(vu).T,
+                       np.ascontiguousarray(au).T, tau)
+    return tau.T
+
+
+def rnea(robot: Robot, q, qd, qdd) -> np.ndarray:
+    """Rigid-body inverse dynamics ``M q̈ + c + g`` in axis coordinates [N·m, joint side].
+
+    Pinocchio's RNEA per sample (payload included), batched in one call (:func:`rnea_urdf`);
+    shapes (N, n) or (n,).
+    """
     single = np.ndim(q) == 1
     n = robot.dof
     q, qd, qdd = _as2d(q, n), _as2d(qd, n), _as2d(qdd, n)
     sign = robot.axis_sign
-    qu = robot.to_urdf(q)
-    vu, au = qd * sign, qdd * sign
-    out = np.empty_like(q)
-    m, d = robot.model, robot.data
-    for k in range(q.shape[0]):
-        out[k] = pin.rnea(m, d, qu[k], vu[k], au[k])
+    out = rnea_urdf(robot.model, robot.to_urdf(q), qd * sign, qdd * sign)
     out *= sign
     return out[0] if single else out
 
