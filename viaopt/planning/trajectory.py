@@ -195,65 +195,136 @@ class SegmentTrajectory:
     def n_axes(self) -> int:
         return self.q0.size
 
-    def at_full(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """q, qd, qdd, jerk at times t [s], each (N, n)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        q = np.tile(self.q0, (t.size, 1))
+    def _segment_ends(self) -> tuple[tuple[float, np.ndarray | float], ...]:
+        """Per segment ``(T, s_end)`` (cached): the time [s] after its start from which every axis'
+        profile has ended (the last profile boundary) and the profile's value from then on (its
+        distance, or per-axis distances, 0 for an axis that does not move)."""
+        ends = self.__dict__.get("_ends")
+        if ends is None:
+            ends = []
+            for seg in self.segments:
+                T = float(seg.profile.boundaries[-1])
+                ends.append((T, seg.profile.at(np.array([T]))[0][0]))
+            ends = tuple(ends)
+            object.__setattr__(self, "_ends", ends)
+        return ends
+
+    def _evaluate(self, t: np.ndarray, jerk: bool):
+        """q, qd, qdd (and jerk, or None) at sorted times t (N,) [s], and per segment the samples
+        ``[a, e)`` where its profile was evaluated with the values ``(s, ṡ, s̈, s⃛)`` there.
+
+        Each segment's profile is evaluated only from the first sample after its start (``a``)
+        up to the first one at which both every axis' profile has ended and ``t ≥ t_end`` (``e``);
+        from ``e`` on the segment adds its end position.  The sums are taken in segment order,
+        so the numbers are those of evaluating every profile at every sample (the terms skipped
+        are zeros).
+        """
+        N = t.size
+        q = np.tile(self.q0, (N, 1))
         qd = np.zeros_like(q)
         qdd = np.zeros_like(q)
-        qddd = np.zeros_like(q)
-        for seg in self.segments:
-            s, sd, sdd, sddd = seg.profile.at(t - seg.t0)
-            if s.ndim == 1:  # one profile for all axes (phase-synchronous)
-                s, sd, sdd, sddd = s[:, None], sd[:, None], sdd[:, None], sddd[:, None]
-            q += s * seg.dq
-            qd += sd * seg.dq
-            qdd += sdd * seg.dq
-            qddd += sddd * seg.dq
-        return q, qd, qdd, qddd
+        qddd = np.zeros_like(q) if jerk else None
+        spans = []
+        for seg, (T, s_end) in zip(self.segments, self._segment_ends()):
+            tau = t - seg.t0
+            a = int(np.searchsorted(tau, 0.0, side="right"))  # first sample inside (t > t0)
+            e = max(a, int(np.searchsorted(tau, T, side="left")), int(np.searchsorted(t, seg.t_end, side="left")))
+            vals = seg.profile.at(tau[a:e]) if e > a else None
+            if vals is not None:
+                s, sd, sdd, sddd = vals
+                if s.ndim == 1:  # one profile for all axes (phase-synchronous)
+                    s, sd, sdd, sddd = s[:, None], sd[:, None], sdd[:, None], sddd[:, None]
+                q[a:e] += s * seg.dq
+                qd[a:e] += sd * seg.dq
+                qdd[a:e] += sdd * seg.dq
+                if jerk:
+                    qddd[a:e] += sddd * seg.dq
+            if e < N:
+                q[e:] += s_end * seg.dq
+            spans.append((a, e, vals))
+        return q, qd, qdd, qddd, spans
+
+    @staticmethod
+    def _sorted(t) -> tuple[np.ndarray, np.ndarray | None]:
+        """Times as a sorted 1-D float array [s], and the permutation that sorted them (None if
+        they already were)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float)).ravel()
+        if t.size < 2 or bool(np.all(t[1:] >= t[:-1])):
+            return t, None
+        order = np.argsort(t, kind="stable")
+        return t[order], order
+
+    @staticmethod
+    def _unsort(order, *arrays):
+        """Undo :meth:`_sorted` on per-sample arrays (rows)."""
+        if order is None:
+            return arrays
+        out = []
+        for x in arrays:
+            y = np.empty_like(x)
+            y[order] = x
+            out.append(y)
+        return tuple(out)
+
+    def at_full(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """q, qd, qdd, jerk at times t [s], each (N, n)."""
+        ts, order = self._sorted(t)
+        q, qd, qdd, qddd, _ = self._evaluate(ts, jerk=True)
+        return self._unsort(order, q, qd, qdd, qddd)
 
     def at(self, t):
         """q [rad], qd [rad/s], qdd [rad/s²] at times t [s], each (N, n)."""
-        return self.at_full(t)[:3]
+        ts, order = self._sorted(t)
+        q, qd, qdd, _, _ = self._evaluate(ts, jerk=False)
+        return self._unsort(order, q, qd, qdd)
 
     def joint_torques(self, robot, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """q [rad], qd [rad/s], qdd [rad/s²] and the gear torques ``M q̈ + c + g − τ_cb`` [N·m,
         joint side] at times t [s], each (N, n): the fast exact path energy evaluation uses.
 
-        Where exactly one straight segment moves and it carries its line's
+        Where exactly one straight segment moves (``t0 < t < t_end``) and it carries its line's
         :class:`~viaopt.robot.dynamics.LineCoefficients`, the torque is ``A(s) s̈ + B(s) ṡ² + G(s)``
         (exact on the line up to the tables' interpolation); elsewhere (blends, per-axis profiles,
-        segments without tables) Pinocchio's RNEA, and gravity alone at rest.
+        segments without tables) Pinocchio's RNEA in one batched call, and gravity alone at rest
+        (once per run of equal configurations, e.g. a hold).
         """
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        q, qd, qdd = self.at(t)
-        N = t.size
-        active = np.zeros(N, dtype=int)
-        which = np.full(N, -1)
-        for k, seg in enumerate(self.segments):
-            on = (t > seg.t0) & (t < seg.t_end)
-            active += on
-            which = np.where(on, k, which)
+        ts, order = self._sorted(t)
+        q, qd, qdd, _, spans = self._evaluate(ts, jerk=False)
+        N = ts.size
+        bounds = []
+        count = np.zeros(N + 1, dtype=int)
+        for seg, (a, _, _) in zip(self.segments, spans):
+            b = max(a, int(np.searchsorted(ts, seg.t_end, side="left")))  # moving: t0 < t < t_end
+            bounds.append(b)
+            count[a] += 1
+            count[b] -= 1
+        active = np.cumsum(count[:-1])
         gear = np.empty_like(q)
         done = np.zeros(N, dtype=bool)
-        for k, seg in enumerate(self.segments):
-            sel = (active == 1) & (which == k)
-            if seg.coeffs is None or not sel.any():
+        for seg, (a, _, vals), b in zip(self.segments, spans, bounds):
+            if seg.coeffs is None or b <= a or np.ndim(vals[0]) != 1:  # per-axis profiles: no single path parameter
                 continue
-            s, sd, sdd, _ = seg.profile.at(t[sel] - seg.t0)
-            if np.ndim(s) != 1:  # per-axis profiles: no single path parameter
+            loc = np.flatnonzero(active[a:b] == 1)  # alone on its line there
+            if loc.size == 0:
                 continue
+            if loc[-1] - loc[0] + 1 == loc.size:  # one run (the usual case): slices, no gathers
+                loc = slice(int(loc[0]), int(loc[-1]) + 1)
+            s, sd, sdd = vals[0][loc], vals[1][loc], vals[2][loc]
             A, B, G = seg.coeffs.at(s)
-            gear[sel] = A * sdd[:, None] + B * (sd * sd)[:, None] + G
-            done |= sel
-        still = (active == 0) & ~done
+            idx = slice(a + loc.start, a + loc.stop) if isinstance(loc, slice) else a + loc
+            gear[idx] = A * sdd[:, None] + B * (sd * sd)[:, None] + G
+            done[idx] = True
+        still = active == 0
         if still.any():  # at rest: gravity minus counterbalance (exact, RNEA with zero rates)
-            z = np.zeros((int(still.sum()), q.shape[1]))
-            gear[still] = dyn.gear_torques(robot, q[still], z, z)
-        rest = ~done & ~still
+            qs = q[still]
+            new = np.ones(qs.shape[0], dtype=bool)
+            new[1:] = np.any(qs[1:] != qs[:-1], axis=1)  # a hold repeats one configuration
+            z = np.zeros((int(new.sum()), q.shape[1]))
+            gear[still] = dyn.gear_torques(robot, qs[new], z, z)[np.cumsum(new) - 1]
+        rest = ~(done | still)
         if rest.any():
             gear[rest] = dyn.gear_torques(robot, q[rest], qd[rest], qdd[rest])
-        return q, qd, qdd, gear
+        return self._unsort(order, q, qd, qdd, gear)
 
     def events(self) -> np.ndarray:
         """Sorted times [s] where a profile phase, segment or hold begins or ends."""
