@@ -115,14 +115,20 @@ def grid_energy(t, p_dc, params: EnergyParams, phase=None) -> EnergyResult:
     p_dc = np.asarray(p_dc, dtype=float)
     if t.ndim != 1 or t.shape != p_dc.shape:
         raise ValueError("t and p_dc must be 1-D arrays of equal length")
-    if np.any(np.diff(t) < 0):
-        raise ValueError("sample times must be non-decreasing")
     h = np.diff(t)
+    if np.any(h < 0):
+        raise ValueError("sample times must be non-decreasing")
     x = p_dc + params.P_l_DC_W
     pos, neg = _parts(x[:-1], x[1:], h)
-    ph = np.full(t.shape, MOTION, dtype=object) if phase is None else np.asarray(phase, dtype=object)
-    idle_iv = (ph[:-1] == IDLE) & (ph[1:] == IDLE)
-    hold_iv = (ph[:-1] == HOLD) & (ph[1:] == HOLD)
+    if phase is None:
+        idle = hold = None
+    else:  # one comparison per label (object arrays compare element by element in Python)
+        ph = np.asarray(phase, dtype=object)
+        idle, hold = ph == IDLE, ph == HOLD
+        idle = idle if idle.any() else None
+        hold = hold if hold.any() else None
+    idle_iv = np.zeros(h.shape, dtype=bool) if idle is None else idle[:-1] & idle[1:]
+    hold_iv = np.zeros(h.shape, dtype=bool) if hold is None else hold[:-1] & hold[1:]
     eta = params.recuperation_efficiency
 
     stored_end = 0.0
@@ -147,19 +153,25 @@ def grid_energy(t, p_dc, params: EnergyParams, phase=None) -> EnergyResult:
         stored_end = stored
 
     e_int = pos + eta * neg + params.P_gen_W * h
-    e_int = np.where(idle_iv, params.P_idle_W * h, e_int)
-    e_r = np.where(idle_iv, 0.0, -(1 - eta) * neg)
-    e_rec = np.where(idle_iv, 0.0, -eta * neg)
+    e_r = -(1 - eta) * neg
+    e_rec = -eta * neg
     p_grid, p_r = grid_power(p_dc, params)
-    p_grid = np.where(ph == IDLE, params.P_idle_W, p_grid)
-    p_r = np.where(ph == IDLE, 0.0, p_r)
-    motion_iv = ~(idle_iv | hold_iv)
+    if idle is not None:
+        e_int = np.where(idle_iv, params.P_idle_W * h, e_int)
+        e_r = np.where(idle_iv, 0.0, e_r)
+        e_rec = np.where(idle_iv, 0.0, e_rec)
+        p_grid = np.where(idle, params.P_idle_W, p_grid)
+        p_r = np.where(idle, 0.0, p_r)
+    E_grid = float(e_int.sum())
+    if idle is None and hold is None:
+        by_phase = {MOTION: E_grid, HOLD: 0.0, IDLE: 0.0}
+    else:
+        motion_iv = ~(idle_iv | hold_iv)
+        by_phase = {MOTION: float(e_int[motion_iv].sum()), HOLD: float(e_int[hold_iv].sum()),
+                    IDLE: float(e_int[idle_iv].sum())}
     return EnergyResult(
-        E_grid_J=float(e_int.sum()), E_resistor_J=float(e_r.sum()), E_recuperated_J=float(e_rec.sum()),
-        E_stored_end_J=float(stored_end),
-        E_by_phase_J={MOTION: float(e_int[motion_iv].sum()), HOLD: float(e_int[hold_iv].sum()),
-                      IDLE: float(e_int[idle_iv].sum())},
-        t=t, p_dc=p_dc, p_grid=p_grid, p_r=p_r)
+        E_grid_J=E_grid, E_resistor_J=float(e_r.sum()), E_recuperated_J=float(e_rec.sum()),
+        E_stored_end_J=float(stored_end), E_by_phase_J=by_phase, t=t, p_dc=p_dc, p_grid=p_grid, p_r=p_r)
 
 
 def cycle_energy(energy_J: float, travel_time_s: float, t_thr_s: float | None, P_hold_W: float) -> float:

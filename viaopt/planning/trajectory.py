@@ -58,7 +58,9 @@ def check_motions(start, motions: Sequence[Motion]) -> None:
 def piecewise_times(events, dt: float) -> np.ndarray:
     """Sample times [s]: every piece between consecutive (sorted, unique) events gets
     ``ceil(length/dt)`` equal intervals, so samples are locked to the events."""
-    ev = np.unique(np.asarray(events, dtype=float))
+    ev = np.asarray(events, dtype=float).ravel()
+    if not (ev.size < 2 or bool(np.all(ev[1:] > ev[:-1]))):  # (already sorted and unique: as is)
+        ev = np.unique(ev)
     if ev.size < 2:
         return ev
     if not (math.isfinite(dt) and dt > 0) or not np.all(np.isfinite(ev)):
@@ -73,17 +75,23 @@ def piecewise_times(events, dt: float) -> np.ndarray:
         raise PlanningError(f"a {ev[-1] - ev[0]:.6g} s trajectory at dt = {dt:g} s needs {total:.3g} samples: at most "
                             f"{MAX_SAMPLES} are evaluated (use a larger dt or shorter holds)")
     counts = np.maximum(1, np.ceil(lengths / dt - 1e-9).astype(int))
-    out = []
-    for c in np.unique(counts):
-        sel = counts == c
-        out.append((ev[:-1][sel, None] + lengths[sel, None] * (np.arange(c) / c)[None, :]).ravel())
-    return np.sort(np.concatenate(out + [ev[-1:]]))
+    # sample j of piece i (of c_i intervals) at ev_i + L_i (j / c_i), all pieces at once
+    piece = np.repeat(np.arange(counts.size), counts)
+    c = counts[piece]
+    j = np.arange(piece.size) - (np.cumsum(counts) - counts)[piece]
+    out = np.empty(piece.size + 1)
+    np.add(ev[:-1][piece], lengths[piece] * (j / c), out=out[:-1])
+    out[-1] = ev[-1]
+    if np.any(out[1:] < out[:-1]):  # rounding at a piece's end (never seen): order as a sort would
+        out.sort()
+    return out
 
 
 def hold_phases(t, holds) -> np.ndarray:
     """MOTION, or HOLD inside any ``(t0, t1)`` of ``holds`` (ends included), for times t [s]."""
     t = np.atleast_1d(np.asarray(t, dtype=float))
-    ph = np.full(t.shape, MOTION, dtype=object)
+    ph = np.empty(t.shape, dtype=object)
+    ph.fill(MOTION)  # (np.full of an object is ten times slower)
     for a, b in holds:
         ph[(t >= a) & (t <= b)] = HOLD
     return ph
