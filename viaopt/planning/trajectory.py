@@ -227,30 +227,26 @@ class SegmentTrajectory:
         so the numbers are those of evaluating every profile at every sample (the terms skipped
         are zeros).
         """
-        N = t.size
-        q = np.tile(self.q0, (N, 1))
-        qd = np.zeros_like(q)
-        qdd = np.zeros_like(q)
-        qddd = np.zeros_like(q) if jerk else None
+        N, n = t.size, self.q0.size
+        # built axis-major, (derivative, axis, sample), so that every update runs along samples
+        K = 4 if jerk else 3
+        out = np.zeros((K, n, N))
+        out[0] = self.q0[:, None]
+        dqs = [seg.dq[None, :, None] for seg in self.segments]
         spans = []
-        for seg, (T, s_end) in zip(self.segments, self._segment_ends()):
+        for seg, dq, (T, s_end) in zip(self.segments, dqs, self._segment_ends()):
             tau = t - seg.t0
             a = int(np.searchsorted(tau, 0.0, side="right"))  # first sample inside (t > t0)
             e = max(a, int(np.searchsorted(tau, T, side="left")), int(np.searchsorted(t, seg.t_end, side="left")))
             vals = seg.profile.at(tau[a:e]) if e > a else None
             if vals is not None:
-                s, sd, sdd, sddd = vals
-                if s.ndim == 1:  # one profile for all axes (phase-synchronous)
-                    s, sd, sdd, sddd = s[:, None], sd[:, None], sdd[:, None], sddd[:, None]
-                q[a:e] += s * seg.dq
-                qd[a:e] += sd * seg.dq
-                qdd[a:e] += sdd * seg.dq
-                if jerk:
-                    qddd[a:e] += sddd * seg.dq
+                v = np.stack(vals[:K])  # (K, m): one profile for all axes; (K, m, n): per axis
+                out[:, :, a:e] += (v[:, None, :] if v.ndim == 2 else v.transpose(0, 2, 1)) * dq
             if e < N:
-                q[e:] += s_end * seg.dq
+                out[0, :, e:] += (s_end * seg.dq)[:, None]
             spans.append((a, e, vals))
-        return q, qd, qdd, qddd, spans
+        out = out.transpose(0, 2, 1).copy()  # (K, N, n), each (N, n) block C-ordered
+        return out[0], out[1], out[2], (out[3] if jerk else None), spans
 
     @staticmethod
     def _sorted(t) -> tuple[np.ndarray, np.ndarray | None]:
@@ -322,16 +318,20 @@ class SegmentTrajectory:
             idx = slice(a + loc.start, a + loc.stop) if isinstance(loc, slice) else a + loc
             gear[idx] = A * sdd[:, None] + B * (sd * sd)[:, None] + G
             done[idx] = True
-        still = active == 0
-        if still.any():  # at rest: gravity minus counterbalance (exact, RNEA with zero rates)
+        # RNEA for the rest, in one batch: at rest gravity (zero rates; once per run of equal
+        # configurations, e.g. a hold), elsewhere (blends, per-axis profiles, no tables) in full
+        still = np.flatnonzero(active == 0)
+        moving = np.flatnonzero(~done & (active > 0))
+        if still.size or moving.size:
             qs = q[still]
-            new = np.ones(qs.shape[0], dtype=bool)
-            new[1:] = np.any(qs[1:] != qs[:-1], axis=1)  # a hold repeats one configuration
-            z = np.zeros((int(new.sum()), q.shape[1]))
-            gear[still] = dyn.gear_torques(robot, qs[new], z, z)[np.cumsum(new) - 1]
-        rest = ~(done | still)
-        if rest.any():
-            gear[rest] = dyn.gear_torques(robot, q[rest], qd[rest], qdd[rest])
+            new = np.ones(still.size, dtype=bool)
+            new[1:] = np.any(qs[1:] != qs[:-1], axis=1)
+            r = int(new.sum())
+            z = np.zeros((r, q.shape[1]))
+            g = dyn.gear_torques(robot, np.concatenate([qs[new], q[moving]]), np.concatenate([z, qd[moving]]),
+                                 np.concatenate([z, qdd[moving]]))
+            gear[still] = g[np.cumsum(new) - 1]
+            gear[moving] = g[r:]
         return self._unsort(order, q, qd, qdd, gear)
 
     def events(self) -> np.ndarray:
