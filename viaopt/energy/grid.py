@@ -104,7 +104,7 @@ def grid_energy(t, p_dc, params: EnergyParams, phase=None) -> EnergyResult:
     params : EnergyParams
         ``P_l,grid``, ``P_l,DC``, ``P_brk`` and the options.
     phase : array of str (N,), optional
-        MOTION / HOLD / IDLE per sample; an interval is IDLE if both its ends are IDLE, and
+        MOTION / HOLD / IDLE per sample (text or :class:`~viaopt.modes.Phase`); an interval is IDLE if both its ends are IDLE, and
         counts as HOLD if both are HOLD (default all MOTION).
 
     Returns
@@ -122,9 +122,11 @@ def grid_energy(t, p_dc, params: EnergyParams, phase=None) -> EnergyResult:
     pos, neg = _parts(x[:-1], x[1:], h)
     if phase is None:
         idle = hold = None
-    else:  # one comparison per label (object arrays compare element by element in Python)
-        ph = np.asarray(phase, dtype=object)
-        idle, hold = ph == IDLE, ph == HOLD
+    else:  # a text array compares in numpy, any other (labels as objects) element by element
+        ph = np.asarray(phase)
+        if ph.dtype.kind != "U":
+            ph = np.asarray(phase, dtype=object)
+        idle, hold = ph == IDLE.value, ph == HOLD.value
         idle = idle if idle.any() else None
         hold = hold if hold.any() else None
     idle_iv = np.zeros(h.shape, dtype=bool) if idle is None else idle[:-1] & idle[1:]

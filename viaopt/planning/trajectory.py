@@ -88,12 +88,15 @@ def piecewise_times(events, dt: float) -> np.ndarray:
 
 
 def hold_phases(t, holds) -> np.ndarray:
-    """MOTION, or HOLD inside any ``(t0, t1)`` of ``holds`` (ends included), for times t [s]."""
+    """MOTION, or HOLD inside any ``(t0, t1)`` of ``holds`` (ends included), for times t [s].
+
+    A text array (``<U6``, as :mod:`viaopt.modes` promises, each element equals its
+    :class:`~viaopt.modes.Phase`), which numpy compares without a Python call per sample.
+    """
     t = np.atleast_1d(np.asarray(t, dtype=float))
-    ph = np.empty(t.shape, dtype=object)
-    ph.fill(MOTION)  # (np.full of an object is ten times slower)
+    ph = np.full(t.shape, MOTION.value, dtype="<U6")
     for a, b in holds:
-        ph[(t >= a) & (t <= b)] = HOLD
+        ph[(t >= a) & (t <= b)] = HOLD.value
     return ph
 
 
