@@ -78,12 +78,12 @@ class Profile:
 
     def _packed(self):
         """``(T, inner, table)``: the duration [s], the 6 inner phase boundaries [s] and the
-        phase start states of :meth:`_state` stacked (5, 7) as rows ``tb[:-1], j, a0, v0, p0``,
+        phase start states of :meth:`_state` stacked (6, 7) as rows ``tb[:-1], j, a0, v0, p0, a0/2``,
         so that :meth:`at` gathers once per call instead of five times (cached)."""
         pk = self.__dict__.get("_pk")
         if pk is None:
             tb, j, p0, v0, a0 = self._state()
-            pk = (float(tb[-1]), tb[1:-1].copy(), np.stack([tb[:-1], j, a0, v0, p0]))
+            pk = (float(tb[-1]), tb[1:-1].copy(), np.stack([tb[:-1], j, a0, v0, p0, 0.5 * a0]))
             object.__setattr__(self, "_pk", pk)
         return pk
 
@@ -97,15 +97,16 @@ class Profile:
         t = np.asarray(t, dtype=float)
         if t.ndim == 0:
             return tuple(x[0] for x in self.at(t.reshape(1)))
-        tc = np.minimum(np.maximum(t, 0.0), T)
+        inside = t.size == 0 or bool(t.min() > 0.0 and t.max() < T)
+        tc = t if inside else np.minimum(np.maximum(t, 0.0), T)
         k = np.searchsorted(inner, tc, side="right")  # phase index 0..6
-        t0, jj, ak, vk, pk = table[:, k]
+        t0, jj, ak, vk, pk, hak = np.take(table, k, axis=1)
         tau = tc - t0
         jt = jj * tau
         aa = ak + jt
         vv = vk + tau * (ak + 0.5 * jt)
-        pp = pk + tau * (vk + tau * (0.5 * ak + jt / 6.0))
-        if t.size and not (t.min() > 0.0 and t.max() < T):  # some samples clamped (or not numbers)
+        pp = pk + tau * (vk + tau * (hak + jt / 6.0))
+        if not inside:  # some samples clamped (or not numbers)
             out = ~((t > 0.0) & (t < T))
             pp[out] = 0.0
             pp[t >= T] = self.distance

@@ -346,3 +346,20 @@ def torque_ratio(robot: Robot, tau, gear) -> np.ndarray:
     (n,); the one rule for "how close to its torque limit is an axis".
     """
     return np.maximum(np.abs(tau) / robot.max_motor_torque, np.abs(gear) / robot.max_gear_torque)
+
+
+def max_torque_ratio(robot: Robot, tau, gear) -> float:
+    """The largest :func:`torque_ratio` over all samples and axes [-] (0 without samples).
+
+    ``tau`` [N·m, motor side] and ``gear`` [N·m, joint side], (N, n).  Dividing by a positive limit
+    is monotone in floating point too, so the column maxima of ``|τ|`` and ``|τ_gear|`` are divided
+    instead of every sample: the same number as ``torque_ratio(robot, tau, gear).max()``.
+    """
+    tau = np.asarray(tau, dtype=float)
+    gear = np.asarray(gear, dtype=float)
+    if tau.size == 0:
+        return 0.0
+    # column maxima over an axis-major copy: numpy reduces (n, N) rows far faster than (N, n) columns
+    tau_max = np.abs(np.ascontiguousarray(tau.reshape(-1, tau.shape[-1]).T)).max(axis=1)
+    gear_max = np.abs(np.ascontiguousarray(gear.reshape(-1, gear.shape[-1]).T)).max(axis=1)
+    return float(np.maximum(tau_max / robot.max_motor_torque, gear_max / robot.max_gear_torque).max())
