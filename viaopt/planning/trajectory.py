@@ -214,8 +214,10 @@ class SegmentTrajectory:
         if ends is None:
             ends = []
             for seg in self.segments:
-                T = float(seg.profile.boundaries[-1])
-                ends.append((T, seg.profile.at(np.array([T]))[0][0]))
+                prof = seg.profile
+                T = float(prof.boundaries[-1])
+                # a Profile ends at its distance (Profile.at); any other profile is asked
+                ends.append((T, prof.distance if isinstance(prof, Profile) else prof.at(np.array([T]))[0][0]))
             ends = tuple(ends)
             object.__setattr__(self, "_ends", ends)
         return ends
