@@ -26,6 +26,7 @@ from ..robot.model import EnergyParams
 from ..modes import Phase
 
 IDLE, HOLD, MOTION = Phase.IDLE, Phase.HOLD, Phase.MOTION
+_IDLE_TEXT, _HOLD_TEXT = IDLE.value, HOLD.value  # (an enum's .value is a slow property)
 
 
 def grid_power(p_dc, params: EnergyParams) -> tuple[np.ndarray, np.ndarray]:
@@ -126,7 +127,7 @@ def grid_energy(t, p_dc, params: EnergyParams, phase=None) -> EnergyResult:
         ph = np.asarray(phase)
         if ph.dtype.kind != "U":
             ph = np.asarray(phase, dtype=object)
-        idle, hold = ph == IDLE.value, ph == HOLD.value
+        idle, hold = ph == _IDLE_TEXT, ph == _HOLD_TEXT
         idle = idle if idle.any() else None
         hold = hold if hold.any() else None
     idle_iv = np.zeros(h.shape, dtype=bool) if idle is None else idle[:-1] & idle[1:]

@@ -19,6 +19,7 @@ from ..robot import dynamics as dyn
 from .profiles import Profile
 
 MOTION, HOLD, IDLE = Phase.MOTION, Phase.HOLD, Phase.IDLE
+_MOTION_TEXT, _HOLD_TEXT = MOTION.value, HOLD.value  # (an enum's .value is a slow property)
 
 # Bounds on what one plan may ask for, so absurd inputs fail fast instead of exhausting memory or time.
 MAX_MOTIONS = 10_000  # motions in one chain
@@ -94,9 +95,9 @@ def hold_phases(t, holds) -> np.ndarray:
     :class:`~viaopt.modes.Phase`), which numpy compares without a Python call per sample.
     """
     t = np.atleast_1d(np.asarray(t, dtype=float))
-    ph = np.full(t.shape, MOTION.value, dtype="<U6")
+    ph = np.full(t.shape, _MOTION_TEXT, dtype="<U6")
     for a, b in holds:
-        ph[(t >= a) & (t <= b)] = HOLD.value
+        ph[(t >= a) & (t <= b)] = _HOLD_TEXT
     return ph
 
 
@@ -332,9 +333,11 @@ class SegmentTrajectory:
             new = np.ones(still.size, dtype=bool)
             new[1:] = np.any(qs[1:] != qs[:-1], axis=1)
             r = int(new.sum())
-            z = np.zeros((r, q.shape[1]))
-            g = dyn.gear_torques(robot, np.concatenate([qs[new], q[moving]]), np.concatenate([z, qd[moving]]),
-                                 np.concatenate([z, qdd[moving]]))
+            idx = np.concatenate([still[new], moving])
+            v, a = qd[idx], qdd[idx]
+            v[:r] = 0.0
+            a[:r] = 0.0
+            g = dyn.gear_torques(robot, q[idx], v, a)
             gear[still] = g[np.cumsum(new) - 1]
             gear[moving] = g[r:]
         return self._unsort(order, q, qd, qdd, gear)
