@@ -324,22 +324,20 @@ class SegmentTrajectory:
             idx = slice(a + loc.start, a + loc.stop) if isinstance(loc, slice) else a + loc
             gear[idx] = A * sdd[:, None] + B * (sd * sd)[:, None] + G
             done[idx] = True
-        # RNEA for the rest, in one batch: at rest gravity (zero rates; once per run of equal
-        # configurations, e.g. a hold), elsewhere (blends, per-axis profiles, no tables) in full
-        still = np.flatnonzero(active == 0)
-        moving = np.flatnonzero(~done & (active > 0))
-        if still.size or moving.size:
-            qs = q[still]
-            new = np.ones(still.size, dtype=bool)
-            new[1:] = np.any(qs[1:] != qs[:-1], axis=1)
-            r = int(new.sum())
-            idx = np.concatenate([still[new], moving])
-            v, a = qd[idx], qdd[idx]
-            v[:r] = 0.0
-            a[:r] = 0.0
-            g = dyn.gear_torques(robot, q[idx], v, a)
-            gear[still] = g[np.cumsum(new) - 1]
-            gear[moving] = g[r:]
+        # RNEA for the rest, in one batch: at rest gravity (zero rates), elsewhere (blends, per-axis
+        # profiles, no tables) in full
+        need = np.flatnonzero(~done)
+        if need.size:
+            still = active[need] == 0
+            Q, V, Acc = q[need], qd[need], qdd[need]
+            V[still] = 0.0
+            Acc[still] = 0.0
+            if np.count_nonzero(still) > 2:  # a hold repeats one configuration: once per run of equal rows
+                keep = np.ones(need.size, dtype=bool)
+                keep[1:] = ~(still[1:] & still[:-1] & np.all(Q[1:] == Q[:-1], axis=1))
+                gear[need] = dyn.gear_torques(robot, Q[keep], V[keep], Acc[keep])[np.cumsum(keep) - 1]
+            else:
+                gear[need] = dyn.gear_torques(robot, Q, V, Acc)
         return self._unsort(order, q, qd, qdd, gear)
 
     def events(self) -> np.ndarray:
