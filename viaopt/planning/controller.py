@@ -441,7 +441,7 @@ class _BlendSamples:
     first: np.ndarray  # first sample index of each start (J,)
     stop: np.ndarray  # one past its last (J,)
     kinematic: np.ndarray  # kinematic violation per start (J,); −1 for an empty window
-    full: dict  # start index → full violation (torques included), filled on demand
+    full: dict  # start index → full violation (torques included), filled on the first demand
 
 
 class _BlendCheck:
@@ -461,8 +461,9 @@ class _BlendCheck:
     every velocity peak sits where an acceleration crosses zero, also sampled: the velocity check is
     exact) and, after an axis' velocity reversal, a few samples where Coulomb friction flips.
     :meth:`samples` prepares many starts in one vectorized pass (kinematics only);
-    :meth:`violation` adds the torques of one start when its kinematic limits hold (where they do
-    not, its violation is the kinematic one: positive, a lower bound, all a sign-based search needs).
+    :meth:`violation` adds the torques where a start's kinematic limits hold (where they do not, its
+    violation is the kinematic one: positive, a lower bound, all a sign-based search needs), for all
+    such starts of a pass in one batch.
     """
 
     def __init__(self, robot: Robot, q0: np.ndarray, moving: list[Segment], dq: np.ndarray, prof, t_hi: float,
@@ -538,15 +539,24 @@ class _BlendCheck:
         return _BlendSamples(t=t, q=q, qd=qd, qdd=qdd, m_kin=m, first=first, stop=stop, kinematic=kin, full={})
 
     def violation(self, smp: _BlendSamples, j: int) -> float:
-        """The violation of trial start j of ``smp``: with the torques where its kinematics hold."""
+        """The violation of trial start j of ``smp``: with the torques where its kinematics hold.
+
+        The first call that needs torques computes them for every start of ``smp`` whose kinematic
+        limits hold, in one batch (one RNEA call), and keeps them."""
         v = float(smp.kinematic[j])
         if v > 0 or self.target is None or smp.stop[j] == smp.first[j]:
             return v
-        if j not in smp.full:
-            sl = slice(int(smp.first[j]), int(smp.stop[j]))
-            st = dyn.motor_state(self.robot, smp.q[sl], smp.qd[sl], smp.qdd[sl], self.temperature_C)
+        if not smp.full:
+            open_ = np.flatnonzero((smp.kinematic <= 0) & (smp.stop > smp.first))
+            idx = np.concatenate([np.arange(smp.first[i], smp.stop[i]) for i in open_])
+            st = dyn.motor_state(self.robot, smp.q[idx], smp.qd[idx], smp.qdd[idx], self.temperature_C)
             tr = dyn.torque_ratio(self.robot, st.tau, st.gear).max(axis=1) / self.target
-            smp.full[j] = _peak(smp.t[sl], np.maximum(smp.m_kin[sl], tr)) - 1.0
+            m = np.maximum(smp.m_kin[idx], tr)
+            t = smp.t[idx]
+            lengths = smp.stop[open_] - smp.first[open_]
+            g = np.repeat(np.arange(open_.size), lengths)
+            peaks = _group_peaks(t, m, g, open_.size) - 1.0
+            smp.full.update(zip(open_.tolist(), peaks.tolist()))
         return smp.full[j]
 
 
