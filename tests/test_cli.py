@@ -1,6 +1,7 @@
 """The command line contract: JSON fields, exit codes, nothing written on bad input, re-evaluation."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -60,21 +61,42 @@ def test_cli_optimize_time_writes_program_that_reevaluates(tmp_path):
     assert ev["energy_J"] == pytest.approx(d["optimized"]["energy_J"], rel=0.005)
 
 
-def test_cli_optimize_energy_writes_overrides_that_reevaluate(tmp_path):
-    """Energy at equal time on T3: the written program (via-point, $VEL_AXIS/$ACC_AXIS overrides
-    for the optimized motion) re-evaluates to the claimed time and energy within 0.5 %, within t_thr."""
+def test_cli_optimize_energy_written_program_reevaluates(tmp_path):
+    """Energy at equal time on T3: the written program (an approximated via-point, and overrides
+    where the optimum has them) re-evaluates to the claimed time and energy within 0.5 %, within
+    t_thr.  (Whether one start's optimum uses overrides depends on its path: below 100 % before the
+    blend search of issue #12, at 100 % after; the time-slowed test below always writes them.)"""
     out = tmp_path / "T3_energy.src"
     r = viaopt("optimize", "examples/T3.src", "--objective", "energy", "--starts", "1", "--out", str(out), "--json")
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
     m = d["motions"][0]
     assert m["improved"]
-    text = out.read_text()
-    assert "$ACC_AXIS[1]=" in text and "C_PTP" in text  # the overrides and the approximated via-point
+    assert "C_PTP" in out.read_text()  # the approximated via-point
     ev = json.loads(viaopt("evaluate", str(out), "--json").stdout)
     assert ev["travel_time_s"] == pytest.approx(m["optimized"]["travel_time_s"], rel=0.005)
     assert ev["energy_J"] == pytest.approx(m["optimized"]["energy_J"], rel=0.005)
     assert ev["travel_time_s"] <= m["t_thr_s"] * (1 + 1e-6)
+    assert ev["energy_J"] < m["initial"]["energy_J"]
+
+
+def test_cli_optimize_time_slowed_writes_overrides_that_reevaluate(tmp_path):
+    """Time, then slowed to the initial time, on T1: the written program carries the via-point and
+    the $VEL_AXIS/$ACC_AXIS overrides below 100 % (and restores them after the motion); it
+    re-evaluates to the claimed time and energy within 0.5 % and uses less energy than the input."""
+    out = tmp_path / "T1_slowed.src"
+    r = viaopt("optimize", "examples/T1.src", "--objective", "time-slowed", "--starts", "1", "--out", str(out),
+               "--json")
+    assert r.returncode == 0, r.stderr
+    m = json.loads(r.stdout)["motions"][0]
+    assert m["improved"]
+    text = out.read_text()
+    written = [float(x) for x in re.findall(r"^\$VEL_AXIS\[1\]=([0-9.]+)", text, flags=re.M)]
+    assert written[0] < 100.0 and written[-1] == 100.0  # slowed for the motion, restored after it
+    assert "$ACC_AXIS[1]=" in text and "C_PTP" in text
+    ev = json.loads(viaopt("evaluate", str(out), "--json").stdout)
+    assert ev["travel_time_s"] == pytest.approx(m["optimized"]["travel_time_s"], rel=0.005)
+    assert ev["energy_J"] == pytest.approx(m["optimized"]["energy_J"], rel=0.005)
     assert ev["energy_J"] < m["initial"]["energy_J"]
 
 
