@@ -42,7 +42,7 @@ from ..errors import PlanningError
 from ..modes import Sync
 from ..robot import dynamics as dyn
 from ..robot.model import Robot
-from .profiles import Profile, TimeSyncProfile, double_s, time_synchronized
+from .profiles import Profile, TimeSyncProfile, double_s, double_s_phases, time_synchronized
 from .trajectory import (
     MAX_MOTION_S,
     Hold,
@@ -201,14 +201,14 @@ class ControllerPlanner:
         base = double_s(1.0, V, A, J)
         leading = iv if base.durations[3] > 0 else ia
         kin_limit, kin_axis = _kinematic_limit(base, iv, ia, ij)
-        if self.options.policy == "none":
-            coeffs = dyn.line_coefficients(robot, q_a, dq, self.options.line_grid)
-            ratio, _ = self._torque_ratio(robot, dq, coeffs, base)
-            return _SegPlan(q_a, dq, base, coeffs, leading + 1, kin_limit, "none", kin_axis + 1, 1.0, 1.0, ratio)
-
         coeffs = dyn.line_coefficients(robot, q_a, dq, self.options.line_grid)
+        fast = _LineRatio(robot, dq, coeffs, V, A, J, self.options.samples_per_phase,
+                          self.options.samples_per_long_phase, self.options.temperature_C)
+        r1, ax1 = fast.acc(1.0)
+        if self.options.policy == "none":
+            return _SegPlan(q_a, dq, base, coeffs, leading + 1, kin_limit, "none", kin_axis + 1, 1.0, 1.0, r1)
+
         target = self.options.torque_target
-        r1, ax1 = self._torque_ratio(robot, dq, coeffs, base)
         if r1 <= target:
             return _SegPlan(q_a, dq, base, coeffs, leading + 1, kin_limit, "none", kin_axis + 1, 1.0, 1.0, r1)
 
@@ -221,8 +221,9 @@ class ControllerPlanner:
                 f"of the motion from {np.round(np.degrees(q_a), 2).tolist()} deg: payload too heavy for this pose")
 
         how, prof, kappa, lam = _adapt(base, lambda kappa: double_s(1.0, V, A * kappa, J),
-                                       lambda prof: self._torque_ratio(robot, dq, coeffs, prof)[0] - target, ax1)
-        ratio, axis = self._torque_ratio(robot, dq, coeffs, prof)
+                                       lambda kappa: fast.acc(kappa)[0] - target,
+                                       lambda lam: fast.time(lam)[0] - target, ax1)
+        ratio, axis = fast.acc(kappa) if how == "acceleration-scale" else fast.time(lam)
         return _SegPlan(q_a, dq, prof, coeffs, leading + 1, "torque", how, axis + 1, kappa, lam, ratio)
 
     def _plan_time_sync(self, robot: Robot, q_a, dq, rv, ra, rj, mov) -> _SegPlan:
@@ -236,9 +237,23 @@ class ControllerPlanner:
         if self.options.policy == "none" or r1 <= target:
             return _SegPlan(q_a, dq, base, None, lead + 1, kin_limit, "none", lead + 1, 1.0, 1.0, r1)
 
-        how, prof, kappa, lam = _adapt(base, lambda kappa: time_synchronized(rv, ra * kappa, rj, mov),
-                                       lambda prof: self._torque_ratio(robot, dq, None, prof, q_a)[0] - target, ax1)
-        ratio, axis = self._torque_ratio(robot, dq, None, prof, q_a)
+        memo: dict = {}
+
+        def ratio_of(key, build):
+            if key not in memo:
+                prof = build()
+                memo[key] = (prof, self._torque_ratio(robot, dq, None, prof, q_a))
+            return memo[key]
+
+        def acc_profile(kappa):
+            return base if kappa == 1.0 else ratio_of(("k", kappa), lambda: time_synchronized(rv, ra * kappa, rj, mov))[0]
+
+        memo[("k", 1.0)] = (base, (r1, ax1))
+        how, prof, kappa, lam = _adapt(
+            base, acc_profile,
+            lambda kappa: ratio_of(("k", kappa), lambda: time_synchronized(rv, ra * kappa, rj, mov))[1][0] - target,
+            lambda lam: ratio_of(("l", lam), lambda: base.scaled_in_time(lam))[1][0] - target, ax1)
+        ratio, axis = memo[("k", kappa) if how == "acceleration-scale" else ("l", lam)][1]
         return _SegPlan(q_a, dq, prof, None, lead + 1, "torque", how, axis + 1, kappa, lam, ratio)
 
     # ------------------------------------------------------------------ blends
@@ -432,30 +447,161 @@ def _peak(t: np.ndarray, m: np.ndarray) -> float:
     return best
 
 
-def _adapt(base, with_acc_scale, violation, axis: int):
+class _LineRatio:
+    """Worst torque ratio of one straight-line segment for the double-S profiles the adaptation
+    tries: the fast path of :meth:`ControllerPlanner._torque_ratio` (phase synchronization).
+
+    The same phase-locked samples (:func:`_phase_locked_times`), the same A/B/G cubic Hermite
+    (:meth:`LineCoefficients.at`) and the same motor torque (:func:`dyn.motor_state_from_gear`,
+    :func:`dyn.torque_ratio`); what does not depend on the profile is computed once per segment:
+    the interpolation tables, the motor constants, the end sample (at rest at s = 1), and for the
+    time stretch λ the base profile's samples (stretching keeps s and divides ṡ by λ, s̈ by λ²).
+    Samples of a phase of zero duration are skipped (they repeat the next phase's first sample).
+    Results are memoized per κ and λ.
+
+    Parameters
+    ----------
+    robot : Robot
+    dq : ndarray, (n,)
+        Segment displacement [rad].
+    coeffs : LineCoefficients
+        A/B/G tables of the segment.
+    V, A, J : float
+        Limits of the path parameter s [1/s, 1/s², 1/s³] of the unadapted profile.
+    m_short, m_long : int
+        Samples per jerk phase and per constant-acceleration or cruise phase.
+    temperature_C : float or None
+        Motor temperature for the friction [°C].
+    """
+
+    def __init__(self, robot: Robot, dq: np.ndarray, coeffs: dyn.LineCoefficients, V: float, A: float, J: float,
+                 m_short: int, m_long: int, temperature_C: float | None):
+        self.V, self.A, self.J = V, A, J
+        self.m = (m_short, m_long)
+        self.coeffs = coeffs
+        n = dq.size
+        self.n = n
+        u = robot.gear_ratio
+        fc, fv = robot.friction(temperature_C)
+        self.u = u
+        self.jm_u = robot.rotor_inertia * u
+        self.dq = dq
+        self.fc = fc
+        self.fv = fv
+        self.udq = u * dq
+        self.inv_smooth = 1.0 / dyn.FRICTION_SMOOTHING_RAD_S
+        self.tmax = robot.max_motor_torque
+        self.gmax = robot.max_gear_torque
+        # the end sample: at rest at s = 1 (gear = G(1), no friction, no inertia)
+        _, _, g_end = coeffs.at(np.ones(1))
+        r_end = np.maximum(np.abs(g_end / u) / self.tmax, np.abs(g_end) / self.gmax)[0]
+        self.end = (float(r_end.max()), int(r_end.argmax()))
+        self.memo_acc: dict[float, tuple[float, int]] = {}
+        self.memo_time: dict[float, tuple[float, int]] = {}
+        self.base_terms = None
+
+    def _samples(self, Tj: float, Tc: float, Tv: float):
+        """s, ṡ, s̈ (N,) at the phase-locked samples (end sample excluded) of the profile with phases
+        ``[Tj, Tc, Tj, Tv, Tj, Tc, Tj]`` and jerk J (as :meth:`Profile.at` computes them)."""
+        J = self.J
+        d = (Tj, Tc, Tj, Tv, Tj, Tc, Tj)
+        js = (J, 0.0, -J, 0.0, -J, 0.0, J)
+        rows = []
+        p = v = a = 0.0
+        for k in range(7):
+            T = d[k]
+            jk = js[k]
+            rows.append((p, v, a, 0.5 * a, 0.5 * jk, jk / 6.0, jk, T))
+            p = p + v * T + a * T * T / 2 + jk * T**3 / 6
+            v = v + a * T + jk * T * T / 2
+            a = a + jk * T
+        idx, frac = _phase_samples(self.m[0], self.m[1], Tc > 0.0, Tv > 0.0)
+        g = np.array(rows)[idx]
+        tau = g[:, 7] * frac
+        sdd = g[:, 2] + g[:, 6] * tau
+        sd = g[:, 1] + tau * (g[:, 2] + g[:, 4] * tau)
+        s = g[:, 0] + tau * (g[:, 1] + tau * (g[:, 3] + g[:, 5] * tau))
+        return s, sd, sdd
+
+    def _worst(self, gear: np.ndarray, tau: np.ndarray) -> tuple[float, int]:
+        r = np.maximum(np.abs(tau) / self.tmax, np.abs(gear) / self.gmax)
+        k = int(r.argmax())
+        best = (float(r.flat[k]), k % self.n)
+        return best if best[0] >= self.end[0] else self.end
+
+    def _motor(self, gear, sd, sdd):
+        omega = sd[:, None] * self.udq
+        return gear / self.u + self.jm_u * (sdd[:, None] * self.dq) + (
+            self.fc * np.tanh(omega * self.inv_smooth) + self.fv * omega)
+
+    def acc(self, kappa: float) -> tuple[float, int]:
+        """(worst ratio, axis) of ``double_s(1, V, A κ, J)``."""
+        out = self.memo_acc.get(kappa)
+        if out is None:
+            Tj, Tc, Tv, _, _ = double_s_phases(1.0, self.V, self.A * kappa, self.J)
+            s, sd, sdd = self._samples(Tj, Tc, Tv)
+            A, B, G = self.coeffs.at(s)
+            gear = A * sdd[:, None] + B * (sd * sd)[:, None] + G
+            out = self.memo_acc[kappa] = self._worst(gear, self._motor(gear, sd, sdd))
+            if kappa == 1.0:
+                self.base_terms = (A * sdd[:, None] + B * (sd * sd)[:, None], G, sd, sdd)
+        return out
+
+    def time(self, lam: float) -> tuple[float, int]:
+        """(worst ratio, axis) of the base profile stretched in time by λ (``scaled_in_time``)."""
+        out = self.memo_time.get(lam)
+        if out is None:
+            if self.base_terms is None:
+                self.acc(1.0)
+            dyn_part, G, sd, sdd = self.base_terms
+            il = 1.0 / lam
+            il2 = il * il
+            gear = dyn_part * il2 + G
+            out = self.memo_time[lam] = self._worst(gear, self._motor(gear, sd * il, sdd * il2))
+        return out
+
+
+_PHASE_SAMPLES: dict = {}
+
+
+def _phase_samples(m_short: int, m_long: int, plateau: bool, cruise: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Phase index and fraction of each phase-locked sample of :func:`_phase_locked_times`, the end
+    sample excluded and, without a plateau (``T_c = 0``) or a cruise (``T_v = 0``), those phases'
+    samples too (they coincide with the next phase's first)."""
+    key = (m_short, m_long, plateau, cruise)
+    out = _PHASE_SAMPLES.get(key)
+    if out is None:
+        keep = [k for k in range(7) if k in (0, 2, 4, 6) or (k == 3 and cruise) or (k in (1, 5) and plateau)]
+        counts = [m_long if k in (1, 3, 5) else m_short for k in keep]
+        idx = np.concatenate([np.full(c, k) for k, c in zip(keep, counts)])
+        frac = np.concatenate([np.arange(c) / c for c in counts])
+        out = _PHASE_SAMPLES[key] = (idx, frac)
+    return out
+
+
+def _adapt(base, with_acc_scale, acc_violation, time_violation, axis: int):
     """The per-segment torque adaptation: the faster of (a) one acceleration scale κ and (b) one
     uniform time stretch λ that bring the segment's worst point to the target (continuous roots).
 
-    ``with_acc_scale(κ)`` builds the profile with accelerations × κ; ``violation(profile)`` is the
-    worst torque ratio minus the target.  Returns (how, profile, κ, λ)."""
+    ``with_acc_scale(κ)`` builds the profile with accelerations × κ; ``acc_violation(κ)`` is the
+    worst torque ratio of that profile minus the target, ``time_violation(λ)`` the same for
+    ``base.scaled_in_time(λ)`` (both called repeatedly at the same arguments: memoize them).
+    Returns (how, profile, κ, λ)."""
     candidates = []
     k_lo = 1e-4
-    if violation(with_acc_scale(k_lo)) < 0:
-        kappa = brentq(lambda k: violation(with_acc_scale(k)), k_lo, 1.0, xtol=1e-12, rtol=1e-12)
+    if acc_violation(k_lo) < 0:
+        kappa = brentq(acc_violation, k_lo, 1.0, xtol=1e-12, rtol=1e-12)
         candidates.append(("acceleration-scale", with_acc_scale(kappa), kappa, 1.0))
-
-    def f_time(lam):
-        return violation(base.scaled_in_time(lam))
 
     # only worth solving if the stretch that matches the acceleration-scale duration is admissible
     # (then the time-scale root is at least as fast); velocity terms make it the faster one
     lam_match = candidates[0][1].duration / base.duration if candidates else None
-    if lam_match is None or f_time(lam_match) <= 0:
+    if lam_match is None or time_violation(lam_match) <= 0:
         lam_hi = lam_match if lam_match is not None else 2.0
-        while f_time(lam_hi) > 0 and lam_hi < 1e4:
+        while time_violation(lam_hi) > 0 and lam_hi < 1e4:
             lam_hi *= 2.0
-        if f_time(lam_hi) <= 0:
-            lam = brentq(f_time, 1.0, lam_hi, xtol=1e-12, rtol=1e-12)
+        if time_violation(lam_hi) <= 0:
+            lam = brentq(time_violation, 1.0, lam_hi, xtol=1e-12, rtol=1e-12)
             candidates.append(("time-scale", base.scaled_in_time(lam), 1.0, lam))
     if not candidates:
         raise PlanningError(f"axis A{axis + 1}: no admissible profile within the torque limits")

@@ -138,6 +138,27 @@ def double_s(distance: float, V: float, A: float, J: float) -> Profile:
     otherwise the cruise phase vanishes; the acceleration limit is reached when
     ``distance ≥ 2 A³/J²``.
     """
+    Tj, Tc, Tv, a_peak, v_peak = double_s_phases(distance, V, A, J)
+    d = np.array([Tj, Tc, Tj, Tv, Tj, Tc, Tj])
+    return Profile(distance=float(distance), durations=d, jerk=float(J), v_peak=float(v_peak),
+                   a_peak=float(a_peak), limits=(float(V), float(A), float(J)))
+
+
+def double_s_phases(distance: float, V: float, A: float, J: float) -> tuple[float, float, float, float, float]:
+    """The closed form of :func:`double_s` without building a :class:`Profile` (for root finding).
+
+    Parameters
+    ----------
+    distance, V, A, J : float
+        Distance and limits as for :func:`double_s` (> 0).
+
+    Returns
+    -------
+    Tj, Tc, Tv, a_peak, v_peak : float
+        Jerk-phase, constant-acceleration and cruise durations [s] (the seven phases are
+        ``[Tj, Tc, Tj, Tv, Tj, Tc, Tj]``, total ``double_s_duration``), peak acceleration and
+        velocity.
+    """
     if not (distance > 0 and V > 0 and A > 0 and J > 0):
         raise ValueError(f"double_s needs positive distance and limits, got {distance}, {V}, {A}, {J}")
     # acceleration phase that reaches V
@@ -159,9 +180,14 @@ def double_s(distance: float, V: float, A: float, J: float) -> Profile:
     a_peak = J * Tj
     v_peak = a_peak * (Ta - Tj)
     Tc = max(Ta - 2 * Tj, 0.0)
-    d = np.array([Tj, Tc, Tj, Tv, Tj, Tc, Tj])
-    return Profile(distance=float(distance), durations=d, jerk=float(J), v_peak=float(v_peak),
-                   a_peak=float(a_peak), limits=(float(V), float(A), float(J)))
+    return Tj, Tc, Tv, a_peak, v_peak
+
+
+def double_s_duration(distance: float, V: float, A: float, J: float) -> float:
+    """``double_s(distance, V, A, J).duration`` [s], bit for bit, without building the profile."""
+    Tj, Tc, Tv, _, _ = double_s_phases(distance, V, A, J)
+    # the phases summed in order, as numpy sums the seven durations
+    return Tj + Tc + Tj + Tv + Tj + Tc + Tj
 
 
 @dataclass(frozen=True)
@@ -227,6 +253,7 @@ def time_synchronized(V, A, J, moving) -> TimeSyncProfile:
             out.append(p)
             continue
         lo = 1.0 / T  # at that cruise speed the ramps alone make it longer than T
-        vi = brentq(lambda v, _a=A[i], _j=J[i]: double_s(1.0, v, _a, _j).duration - T, lo, V[i], xtol=1e-14, rtol=1e-13)
+        vi = brentq(lambda v, _a=float(A[i]), _j=float(J[i]): double_s_duration(1.0, v, _a, _j) - T, lo, V[i],
+                    xtol=1e-14, rtol=1e-13)
         out.append(double_s(1.0, vi, A[i], J[i]))
     return TimeSyncProfile(tuple(out), lead)
