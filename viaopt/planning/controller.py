@@ -453,11 +453,14 @@ class _LineRatio:
 
     The same phase-locked samples (:func:`_phase_locked_times`), the same A/B/G cubic Hermite
     (:meth:`LineCoefficients.at`) and the same motor torque (:func:`dyn.motor_state_from_gear`,
-    :func:`dyn.torque_ratio`); what does not depend on the profile is computed once per segment:
-    the interpolation tables, the motor constants, the end sample (at rest at s = 1), and for the
-    time stretch λ the base profile's samples (stretching keeps s and divides ṡ by λ, s̈ by λ²).
-    Samples of a phase of zero duration are skipped (they repeat the next phase's first sample).
-    Results are memoized per κ and λ.
+    :func:`dyn.torque_ratio`), equal up to rounding.  What does not depend on the profile is
+    computed once per segment: one table per grid interval maps the 16 products
+    ``t^c · (s̈, ṡ², 1, ṡ)`` (t the local Hermite coordinate, c = 0…3) to the gear torques over their
+    limits and the motor torques without Coulomb friction over theirs (``(K−1, 16, 2n)``), so a
+    profile costs one gathered matrix product plus the friction ``tanh``; the end sample (at rest at
+    s = 1) is constant.  For the time stretch λ the base profile's samples are kept (stretching
+    keeps s and divides ṡ by λ, s̈ by λ²).  Samples of a phase of zero duration are skipped (they
+    repeat the next phase's first sample).  Results are memoized per κ and λ.
 
     Parameters
     ----------
@@ -478,96 +481,109 @@ class _LineRatio:
                  m_short: int, m_long: int, temperature_C: float | None):
         self.V, self.A, self.J = V, A, J
         self.m = (m_short, m_long)
-        self.coeffs = coeffs
         n = dq.size
         self.n = n
+        self.K = coeffs.s.size
         u = robot.gear_ratio
         fc, fv = robot.friction(temperature_C)
-        self.u = u
-        self.jm_u = robot.rotor_inertia * u
-        self.dq = dq
-        self.fc = fc
-        self.fv = fv
-        self.udq = u * dq
-        self.inv_smooth = 1.0 / dyn.FRICTION_SMOOTHING_RAD_S
-        self.tmax = robot.max_motor_torque
-        self.gmax = robot.max_gear_torque
+        tmax, gmax = robot.max_motor_torque, robot.max_gear_torque
+        C = coeffs._poly().reshape(self.K - 1, 4, 3, n)  # interval, power of t, (A, B, G), axis
+        tab = np.zeros((self.K - 1, 4, 4, 2 * n))
+        tab[:, :, :3, :n] = C / gmax
+        tab[:, :, :3, n:] = C / (u * tmax)
+        tab[:, 0, 0, n:] += robot.rotor_inertia * u * dq / tmax  # J_m u q̈
+        tab[:, 0, 3, n:] = fv * u * dq / tmax  # viscous friction
+        self.table = tab.reshape(self.K - 1, 16, 2 * n)
+        self.coulomb = fc / tmax
+        self.omega_s = u * dq / dyn.FRICTION_SMOOTHING_RAD_S  # motor speed / smoothing per unit ṡ
         # the end sample: at rest at s = 1 (gear = G(1), no friction, no inertia)
         _, _, g_end = coeffs.at(np.ones(1))
-        r_end = np.maximum(np.abs(g_end / u) / self.tmax, np.abs(g_end) / self.gmax)[0]
+        r_end = np.maximum(np.abs(g_end / u) / tmax, np.abs(g_end) / gmax)[0]
         self.end = (float(r_end.max()), int(r_end.argmax()))
         self.memo_acc: dict[float, tuple[float, int]] = {}
         self.memo_time: dict[float, tuple[float, int]] = {}
-        self.base_terms = None
+        self.base = None
 
-    def _samples(self, Tj: float, Tc: float, Tv: float):
-        """s, ṡ, s̈ (N,) at the phase-locked samples (end sample excluded) of the profile with phases
-        ``[Tj, Tc, Tj, Tv, Tj, Tc, Tj]`` and jerk J (as :meth:`Profile.at` computes them)."""
+    def _samples(self, Tj: float, Tc: float, Tv: float) -> np.ndarray:
+        """s, ṡ, s̈ (N, 3) at the phase-locked samples (end sample excluded) of the profile with
+        phases ``[Tj, Tc, Tj, Tv, Tj, Tc, Tj]`` and jerk J (the states of :meth:`Profile.at`)."""
         J = self.J
         d = (Tj, Tc, Tj, Tv, Tj, Tc, Tj)
         js = (J, 0.0, -J, 0.0, -J, 0.0, J)
-        rows = []
+        E = []
         p = v = a = 0.0
         for k in range(7):
             T = d[k]
             jk = js[k]
-            rows.append((p, v, a, 0.5 * a, 0.5 * jk, jk / 6.0, jk, T))
+            # s, ṡ, s̈ of the phase as polynomials in the phase fraction f = τ/T, powers 0…3
+            E += [p, v, a, v * T, a * T, jk * T, a * T * T / 2, jk * T * T / 2, 0.0, jk * T**3 / 6, 0.0, 0.0]
             p = p + v * T + a * T * T / 2 + jk * T**3 / 6
             v = v + a * T + jk * T * T / 2
             a = a + jk * T
-        idx, frac = _phase_samples(self.m[0], self.m[1], Tc > 0.0, Tv > 0.0)
-        g = np.array(rows)[idx]
-        tau = g[:, 7] * frac
-        sdd = g[:, 2] + g[:, 6] * tau
-        sd = g[:, 1] + tau * (g[:, 2] + g[:, 4] * tau)
-        s = g[:, 0] + tau * (g[:, 1] + tau * (g[:, 3] + g[:, 5] * tau))
-        return s, sd, sdd
+        return _phase_samples(self.m[0], self.m[1], Tc > 0.0, Tv > 0.0) @ np.array(E).reshape(28, 3)
 
-    def _worst(self, gear: np.ndarray, tau: np.ndarray) -> tuple[float, int]:
-        r = np.maximum(np.abs(tau) / self.tmax, np.abs(gear) / self.gmax)
-        k = int(r.argmax())
-        best = (float(r.flat[k]), k % self.n)
+    def _worst(self, w: np.ndarray, tab: np.ndarray, sd: np.ndarray) -> tuple[float, int]:
+        """(worst ratio, axis) from the products w (N, 16), the gathered tables (N, 16, 2n) and ṡ (N,)."""
+        n = self.n
+        y = (w[:, None, :] @ tab)[:, 0]
+        y[:, n:] += self.coulomb * np.tanh(np.multiply.outer(sd, self.omega_s))
+        np.abs(y, out=y)
+        k = int(y.argmax())
+        best = (float(y.flat[k]), k % (2 * n) % n)
         return best if best[0] >= self.end[0] else self.end
-
-    def _motor(self, gear, sd, sdd):
-        omega = sd[:, None] * self.udq
-        return gear / self.u + self.jm_u * (sdd[:, None] * self.dq) + (
-            self.fc * np.tanh(omega * self.inv_smooth) + self.fv * omega)
 
     def acc(self, kappa: float) -> tuple[float, int]:
         """(worst ratio, axis) of ``double_s(1, V, A κ, J)``."""
         out = self.memo_acc.get(kappa)
         if out is None:
             Tj, Tc, Tv, _, _ = double_s_phases(1.0, self.V, self.A * kappa, self.J)
-            s, sd, sdd = self._samples(Tj, Tc, Tv)
-            A, B, G = self.coeffs.at(s)
-            gear = A * sdd[:, None] + B * (sd * sd)[:, None] + G
-            out = self.memo_acc[kappa] = self._worst(gear, self._motor(gear, sd, sdd))
+            S = self._samples(Tj, Tc, Tv)
+            s, sd, sdd = S[:, 0], S[:, 1], S[:, 2]
+            K = self.K
+            x = s * (K - 1)
+            i = x.astype(np.intp)
+            np.minimum(i, K - 2, out=i)
+            t = x - i
+            N = s.size
+            Tp = np.empty((N, 4))
+            Tp[:, 0] = 1.0
+            Tp[:, 1] = t
+            np.multiply(t, t, out=Tp[:, 2])
+            np.multiply(Tp[:, 2], t, out=Tp[:, 3])
+            M = np.empty((N, 4))
+            M[:, 0] = sdd
+            np.multiply(sd, sd, out=M[:, 1])
+            M[:, 2] = 1.0
+            M[:, 3] = sd
+            w = (Tp[:, :, None] * M[:, None, :]).reshape(N, 16)
+            tab = self.table.take(i, axis=0)
+            out = self.memo_acc[kappa] = self._worst(w, tab, sd)
             if kappa == 1.0:
-                self.base_terms = (A * sdd[:, None] + B * (sd * sd)[:, None], G, sd, sdd)
+                self.base = (w, tab, sd)
         return out
 
     def time(self, lam: float) -> tuple[float, int]:
         """(worst ratio, axis) of the base profile stretched in time by λ (``scaled_in_time``)."""
         out = self.memo_time.get(lam)
         if out is None:
-            if self.base_terms is None:
+            if self.base is None:
                 self.acc(1.0)
-            dyn_part, G, sd, sdd = self.base_terms
+            w, tab, sd = self.base
             il = 1.0 / lam
             il2 = il * il
-            gear = dyn_part * il2 + G
-            out = self.memo_time[lam] = self._worst(gear, self._motor(gear, sd * il, sdd * il2))
+            scale = np.tile([il2, il2, 1.0, il], 4)  # (s̈, ṡ², 1, ṡ) stretched
+            out = self.memo_time[lam] = self._worst(w * scale, tab, sd * il)
         return out
 
 
 _PHASE_SAMPLES: dict = {}
 
 
-def _phase_samples(m_short: int, m_long: int, plateau: bool, cruise: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Phase index and fraction of each phase-locked sample of :func:`_phase_locked_times`, the end
-    sample excluded and, without a plateau (``T_c = 0``) or a cruise (``T_v = 0``), those phases'
-    samples too (they coincide with the next phase's first)."""
+def _phase_samples(m_short: int, m_long: int, plateau: bool, cruise: bool) -> np.ndarray:
+    """The phase-locked samples of :func:`_phase_locked_times` as a matrix (N, 28) of the powers
+    0…3 of each sample's phase fraction in its phase's four columns; the end sample excluded and,
+    without a plateau (``T_c = 0``) or a cruise (``T_v = 0``), those phases' samples too (they
+    coincide with the next phase's first)."""
     key = (m_short, m_long, plateau, cruise)
     out = _PHASE_SAMPLES.get(key)
     if out is None:
@@ -575,7 +591,10 @@ def _phase_samples(m_short: int, m_long: int, plateau: bool, cruise: bool) -> tu
         counts = [m_long if k in (1, 3, 5) else m_short for k in keep]
         idx = np.concatenate([np.full(c, k) for k, c in zip(keep, counts)])
         frac = np.concatenate([np.arange(c) / c for c in counts])
-        out = _PHASE_SAMPLES[key] = (idx, frac)
+        out = np.zeros((idx.size, 28))
+        for p in range(4):
+            out[np.arange(idx.size), 4 * idx + p] = frac**p
+        _PHASE_SAMPLES[key] = out
     return out
 
 

@@ -179,33 +179,57 @@ class LineCoefficients:
 def line_coefficients(robot: Robot, q_a, dq, n_grid: int = 33) -> LineCoefficients:
     """A(s), B(s), G(s) of the gear torque along ``q_a + s Δq`` from three RNEA passes a node.
 
-    ``G = RNEA(q, 0, 0) − tau_cb``, ``B = RNEA(q, Δq, 0) − RNEA(q, 0, 0)``,
-    ``A = RNEA(q, 0, Δq) − RNEA(q, 0, 0)``.
+    ``G = RNEA(q, 0, 0) − tau_cb`` (Pinocchio's generalized gravity, the same numbers),
+    ``B = RNEA(q, Δq, 0) − RNEA(q, 0, 0)``, ``A = RNEA(q, 0, Δq) − RNEA(q, 0, 0)``.
+
+    Parameters
+    ----------
+    robot : Robot
+    q_a, dq : array_like, (n,)
+        Start and displacement of the line [rad].
+    n_grid : int
+        Nodes, equally spaced in s ∈ [0, 1].
+
+    Returns
+    -------
+    LineCoefficients
+        Tables of shape (n_grid, n) [N·m, joint side]; ``s`` is a shared read-only grid.
     """
     import pinocchio as pin
 
     q_a = np.asarray(q_a, dtype=float)
     dq = np.asarray(dq, dtype=float)
-    s = np.linspace(0.0, 1.0, n_grid)
+    s = _line_grid(n_grid)
     Q = q_a + s[:, None] * dq
     sign = robot.axis_sign
     QU = robot.to_urdf(Q)
     du = dq * sign
     z = np.zeros_like(dq)
     m, d = robot.model, robot.data
-    G = np.empty_like(Q)
-    B = np.empty_like(Q)
-    A = np.empty_like(Q)
-    for k in range(n_grid):
-        g = pin.rnea(m, d, QU[k], z, z)
-        G[k] = g
-        B[k] = pin.rnea(m, d, QU[k], du, z) - g
-        A[k] = pin.rnea(m, d, QU[k], z, du) - g
+    rnea, grav = pin.rnea, pin.computeGeneralizedGravity
+    G = np.array([grav(m, d, q) for q in QU])
+    B = np.array([rnea(m, d, q, du, z) for q in QU])
+    A = np.array([rnea(m, d, q, z, du) for q in QU])
+    B -= G
+    A -= G
     G *= sign
     B *= sign
     A *= sign
     G -= counterbalance_torque(robot, Q)
     return LineCoefficients(s=s, A=A, B=B, G=G, dq=dq)
+
+
+_LINE_GRIDS: dict[int, np.ndarray] = {}
+
+
+def _line_grid(n_grid: int) -> np.ndarray:
+    """``linspace(0, 1, n_grid)``, one read-only array per size."""
+    s = _LINE_GRIDS.get(n_grid)
+    if s is None:
+        s = np.linspace(0.0, 1.0, n_grid)
+        s.setflags(write=False)
+        s = _LINE_GRIDS[n_grid] = s
+    return s
 
 
 # --------------------------------------------------------------------------- kinematics
