@@ -73,3 +73,116 @@ def test_comparison_kinematic_planner_against_ruckig(kr210, paper):
     i = 1
     assert res.duration == pytest.approx(
         _ruckig_duration([dq[i]], [kr210.v_max[i]], [kr210.a_max[i]], [kr210.j_max[i]]), rel=1e-6)
+
+
+def _segment_limits(robot, qa, qb):
+    """The path-parameter limits (V, A, J) plan_segment uses at 100 % overrides."""
+    adq = np.abs(qb - qa)
+    mov = adq > 1e-9
+    return tuple(float(np.min(lim[mov] / adq[mov])) for lim in (robot.v_max, robot.a_max, robot.j_max))
+
+
+@pytest.mark.parametrize("robot_name", ["kr210", "kr16", "kr210c"])
+@pytest.mark.parametrize("temperature_C", [None, 60.0])
+def test_comparison_line_ratio_against_torque_ratio(paper, robot_name, temperature_C):
+    """The adaptation's fast path (_LineRatio: per-interval tables, phase polynomials, skipped
+    repeated samples, the time stretch from the base samples) against the straightforward
+    _torque_ratio (Profile.at at the phase-locked times, LineCoefficients.at, motor_state_from_gear)
+    on the same profiles: acceleration scales κ and time stretches λ, with and without plateau and
+    cruise phases."""
+    from viaopt.planning.controller import ControllerPlanner, _LineRatio
+    from viaopt.robot import load_robot
+
+    robot = load_robot(robot_name)
+    traj, _ = paper
+    planner = ControllerPlanner(temperature_C=temperature_C)
+    shapes = set()
+    rng = np.random.default_rng(3)
+    cases = dict(traj)
+    cases["short"] = (traj["T1"][0], traj["T1"][0] + 2e-3)  # jerk-limited: neither plateau nor cruise
+    for name, (qa, qb) in cases.items():
+        qa = np.clip(qa, robot.q_min + 1e-6, robot.q_max - 1e-6)
+        qb = np.clip(qb + rng.normal(0.0, 0.05 if name != "short" else 0.0, qa.size),
+                     robot.q_min + 1e-6, robot.q_max - 1e-6)
+        dq = qb - qa
+        V, A, J = _segment_limits(robot, qa, qb)
+        coeffs = dyn.line_coefficients(robot, qa, dq)
+        fast = _LineRatio(robot, dq, coeffs, V, A, J, 12, 40, temperature_C)
+        for kappa in (1.0, 0.7, 0.3, 0.05, 1e-4, 20.0):
+            prof = double_s(1.0, V, A * kappa, J)
+            shapes.add((bool(prof.durations[1] > 0), bool(prof.durations[3] > 0)))
+            ref = planner._torque_ratio(robot, dq, coeffs, prof)
+            got = fast.acc(kappa)
+            assert got[0] == pytest.approx(ref[0], rel=1e-12, abs=1e-14), (name, kappa)
+            assert got[1] == ref[1]
+        base = double_s(1.0, V, A, J)
+        for lam in (1.0, 1.3, 2.5, 40.0):
+            ref = planner._torque_ratio(robot, dq, coeffs, base.scaled_in_time(lam))
+            got = fast.time(lam)
+            assert got[0] == pytest.approx(ref[0], rel=1e-12, abs=1e-14), (name, lam)
+            assert got[1] == ref[1]
+    # every case of the sample layout was exercised (plateau and cruise present or absent)
+    assert shapes == {(True, True), (True, False), (False, True), (False, False)}, shapes
+
+
+def _reference_adaptation(planner, robot, qa, qb):
+    """The segment adaptation written out with the reference torque ratio (_torque_ratio on every
+    trial profile): (duration, κ, λ) of the faster of the κ root and the λ root, None if unadapted."""
+    from scipy.optimize import brentq
+
+    target = planner.options.torque_target
+    dq = qb - qa
+    V, A, J = _segment_limits(robot, qa, qb)
+    coeffs = dyn.line_coefficients(robot, qa, dq)
+    base = double_s(1.0, V, A, J)
+
+    def viol(prof):
+        return planner._torque_ratio(robot, dq, coeffs, prof)[0] - target
+
+    def viol_acc(k):
+        return viol(double_s(1.0, V, A * k, J))
+
+    def viol_time(lam):
+        return viol(base.scaled_in_time(lam))
+
+    if viol(base) <= 0:
+        return None
+    cands = []
+    if viol_acc(1e-4) < 0:
+        k = brentq(viol_acc, 1e-4, 1.0, xtol=1e-12, rtol=1e-12)
+        cands.append((double_s(1.0, V, A * k, J).duration, k, 1.0))
+    lam_hi = cands[0][0] / base.duration if cands else 2.0
+    if viol_time(lam_hi) <= 0:
+        lam = brentq(viol_time, 1.0, lam_hi, xtol=1e-12, rtol=1e-12)
+        cands.append((base.scaled_in_time(lam).duration, 1.0, lam))
+    return min(cands)
+
+
+@pytest.mark.parametrize("robot_name", ["kr210", "kr16"])
+def test_comparison_plan_segment_against_reference_adaptation(paper, robot_name):
+    """plan_segment's κ, λ and duration against the adaptation written out with the reference
+    torque ratio (brentq on κ to 1e-12, then the time stretch)."""
+    from viaopt.planning.controller import ControllerPlanner
+    from viaopt.robot import load_robot
+
+    robot = load_robot(robot_name)
+    traj, _ = paper
+    planner = ControllerPlanner()
+    adapted = 0
+    for qa, qb in traj.values():
+        qa = np.clip(qa, robot.q_min + 1e-6, robot.q_max - 1e-6)
+        qb = np.clip(qb, robot.q_min + 1e-6, robot.q_max - 1e-6)
+        seg = planner.plan_segment(robot, qa, qb, 100.0, 100.0)
+        ref = _reference_adaptation(planner, robot, qa, qb)
+        if ref is None:
+            assert (seg.kappa, seg.lam, seg.adaptation) == (1.0, 1.0, "none")
+            V, A, J = _segment_limits(robot, qa, qb)
+            assert seg.profile.duration == double_s(1.0, V, A, J).duration
+            continue
+        adapted += 1
+        T, k, lam = ref
+        assert seg.profile.duration == pytest.approx(T, rel=1e-9)
+        assert seg.kappa == pytest.approx(k, rel=1e-9)
+        assert seg.lam == pytest.approx(lam, rel=1e-9)
+        assert seg.ratio == pytest.approx(planner.options.torque_target, abs=1e-9)
+    assert adapted >= 2  # T1 and T3 are torque-limited on the KR 210

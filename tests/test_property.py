@@ -131,3 +131,17 @@ def test_property_time_synchronized_axes_end_together_within_limits(kr210, ua, u
             assert p.duration == pytest.approx(T, rel=1e-9)  # every axis ends with the leading one
     t, q, qd = _assert_within_limits(kr210, tr, T, v, a, torque_ratio_max=1.0 + 1e-3)
     np.testing.assert_allclose(q[-1], qb, atol=1e-12)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(1e-4, 10.0), st.floats(1e-3, 10.0), st.floats(1e-3, 100.0), st.floats(1e-2, 1e3))
+def test_property_double_s_duration_is_the_profiles_duration(D, V, A, J):
+    """The closed form without a Profile (used in root finding) gives the profile's phases and
+    duration bit for bit."""
+    from viaopt.planning.profiles import double_s, double_s_duration, double_s_phases
+
+    p = double_s(D, V, A, J)
+    Tj, Tc, Tv, a_peak, v_peak = double_s_phases(D, V, A, J)
+    assert double_s_duration(D, V, A, J) == p.duration
+    assert list(p.durations) == [Tj, Tc, Tj, Tv, Tj, Tc, Tj]
+    assert (a_peak, v_peak) == (p.a_peak, p.v_peak)
