@@ -181,19 +181,19 @@ class ControllerPlanner:
         mov = adq > _EPS_DQ
         if not mov.any():
             return _SegPlan(q_a, dq, None, None, 0, "none", "none", 0, 1.0, 1.0, 0.0)
-        for i, p in enumerate(np.broadcast_to(vel_percent, (robot.dof,))):
-            if not (0 < p <= 100):
-                raise PlanningError(f"$VEL_AXIS[{i + 1}] = {p:g} %: must be in (0, 100]")
-        for i, p in enumerate(np.broadcast_to(acc_percent, (robot.dof,))):
-            if not (0 < p <= 100):
-                raise PlanningError(f"$ACC_AXIS[{i + 1}] = {p:g} %: must be in (0, 100]")
+        for what, pct in (("VEL", vel_percent), ("ACC", acc_percent)):
+            pct = np.broadcast_to(np.asarray(pct, float), (robot.dof,))
+            ok = (pct > 0) & (pct <= 100)  # NaN fails both
+            if not ok.all():
+                i = int(np.argmin(ok))
+                raise PlanningError(f"${what}_AXIS[{i + 1}] = {pct[i]:g} %: must be in (0, 100]")
         vmax = robot.v_max * np.asarray(vel_percent, float) / 100.0
         amax = robot.a_max * np.asarray(acc_percent, float) / 100.0
         jmax = robot.j_max
-        with np.errstate(divide="ignore"):
-            rv = np.where(mov, vmax / np.where(mov, adq, 1.0), np.inf)
-            ra = np.where(mov, amax / np.where(mov, adq, 1.0), np.inf)
-            rj = np.where(mov, jmax / np.where(mov, adq, 1.0), np.inf)
+        d = np.where(mov, adq, 1.0)  # no division by zero: still axes get an infinite limit
+        rv = np.where(mov, vmax / d, np.inf)
+        ra = np.where(mov, amax / d, np.inf)
+        rj = np.where(mov, jmax / d, np.inf)
         V, A, J = float(rv.min()), float(ra.min()), float(rj.min())
         iv, ia, ij = int(rv.argmin()), int(ra.argmin()), int(rj.argmin())
         if (self.options.sync or robot.sync) == Sync.TIME:
@@ -496,9 +496,9 @@ class _LineRatio:
         self.table = tab.reshape(self.K - 1, 16, 2 * n)
         self.coulomb = fc / tmax
         self.omega_s = u * dq / dyn.FRICTION_SMOOTHING_RAD_S  # motor speed / smoothing per unit ṡ
-        # the end sample: at rest at s = 1 (gear = G(1), no friction, no inertia)
-        _, _, g_end = coeffs.at(np.ones(1))
-        r_end = np.maximum(np.abs(g_end / u) / tmax, np.abs(g_end) / gmax)[0]
+        # the end sample: at rest at s = 1 (gear = G(1), the last node; no friction, no inertia)
+        g_end = coeffs.G[-1]
+        r_end = np.maximum(np.abs(g_end / u) / tmax, np.abs(g_end) / gmax)
         self.end = (float(r_end.max()), int(r_end.argmax()))
         self.memo_acc: dict[float, tuple[float, int]] = {}
         self.memo_time: dict[float, tuple[float, int]] = {}
@@ -630,8 +630,9 @@ def _adapt(base, with_acc_scale, acc_violation, time_violation, axis: int):
 def _union_times(prof, m: int) -> np.ndarray:
     """Every axis' phase boundaries plus ``8 m`` equal steps over the whole duration [s]: the check
     samples of a time-synchronized profile (continuous in the profile's times)."""
-    tb = prof.boundaries
-    return np.unique(np.concatenate([tb, tb[-1] * np.arange(8 * m) / (8 * m)]))
+    tb = [p.boundaries for p in prof.profiles if p is not None]
+    T = max(b[-1] for b in tb)
+    return np.unique(np.concatenate(tb + [T * np.arange(8 * m) / (8 * m)]))
 
 
 _PHASE_GRID: dict = {}

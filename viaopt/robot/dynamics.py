@@ -169,11 +169,29 @@ class LineCoefficients:
         if C is None:
             Y = np.hstack([self.A, self.B, self.G])
             h = 1.0 / (self.s.size - 1)
-            dY = np.gradient(Y, self.s, axis=0, edge_order=2) * h
+            dY = _gradient(Y, self.s) * h
             y0, y1, d0, d1 = Y[:-1], Y[1:], dY[:-1], dY[1:]
-            C = np.stack([y0, d0, 3 * (y1 - y0) - 2 * d0 - d1, 2 * (y0 - y1) + d0 + d1], axis=1)
+            C = np.empty((y0.shape[0], 4, Y.shape[1]))
+            C[:, 0] = y0
+            C[:, 1] = d0
+            C[:, 2] = 3 * (y1 - y0) - 2 * d0 - d1
+            C[:, 3] = 2 * (y0 - y1) + d0 + d1
             object.__setattr__(self, "_C", C)
         return C
+
+
+def _gradient(Y: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``np.gradient(Y, s, axis=0, edge_order=2)`` (the same numbers), written out for an equally
+    spaced s (numpy's formulas; numpy itself otherwise)."""
+    dx = np.diff(s)
+    if Y.shape[0] < 3 or not (dx == dx[0]).all():
+        return np.gradient(Y, s, axis=0, edge_order=2)
+    dx = dx[0]
+    out = np.empty_like(Y)
+    out[1:-1] = (Y[2:] - Y[:-2]) / (2.0 * dx)
+    out[0] = -1.5 / dx * Y[0] + 2.0 / dx * Y[1] + -0.5 / dx * Y[2]
+    out[-1] = 0.5 / dx * Y[-3] + -2.0 / dx * Y[-2] + 1.5 / dx * Y[-1]
+    return out
 
 
 def line_coefficients(robot: Robot, q_a, dq, n_grid: int = 33) -> LineCoefficients:
