@@ -145,3 +145,20 @@ def test_property_double_s_duration_is_the_profiles_duration(D, V, A, J):
     assert double_s_duration(D, V, A, J) == p.duration
     assert list(p.durations) == [Tj, Tc, Tj, Tv, Tj, Tc, Tj]
     assert (a_peak, v_peak) == (p.a_peak, p.v_peak)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(0.05, 20.0), st.floats(0.05, 20.0), st.floats(0.05, 500.0), st.floats(1e-9, 3.0))
+def test_property_time_sync_velocity_gives_the_duration(V, A, J, stretch):
+    """The slowed velocity of a time-synchronized axis (Newton in the cruise regime) makes its profile
+    last exactly the target time, and agrees with the root brentq finds to its tolerance."""
+    from scipy.optimize import brentq
+
+    from viaopt.planning.profiles import _velocity_for_duration, double_s_duration
+
+    T = double_s_duration(1.0, V, A, J) * np.exp(stretch)
+    v = _velocity_for_duration(T, A, J, V)
+    assert 1.0 / T < v < V
+    assert double_s_duration(1.0, v, A, J) == pytest.approx(T, rel=1e-14)
+    ref = brentq(lambda x: double_s_duration(1.0, x, A, J) - T, 1.0 / T, V, xtol=1e-14, rtol=1e-13)
+    assert v == pytest.approx(ref, rel=1e-12)

@@ -242,8 +242,6 @@ class TimeSyncProfile:
 
 def time_synchronized(V, A, J, moving) -> TimeSyncProfile:
     """Time-synchronized profiles for per-axis normalized limits V, A, J (arrays, 1/s^k)."""
-    from scipy.optimize import brentq
-
     own = [double_s(1.0, V[i], A[i], J[i]) if moving[i] else None for i in range(len(V))]
     T = max(p.duration for p in own if p is not None)
     lead = int(np.argmax([p.duration if p is not None else -1.0 for p in own]))
@@ -252,8 +250,41 @@ def time_synchronized(V, A, J, moving) -> TimeSyncProfile:
         if p is None or i == lead or p.duration >= T * (1 - 1e-12):
             out.append(p)
             continue
-        lo = 1.0 / T  # at that cruise speed the ramps alone make it longer than T
-        vi = brentq(lambda v, _a=float(A[i]), _j=float(J[i]): double_s_duration(1.0, v, _a, _j) - T, lo, V[i],
-                    xtol=1e-14, rtol=1e-13)
+        vi = _velocity_for_duration(T, float(A[i]), float(J[i]), float(V[i]))
         out.append(double_s(1.0, vi, A[i], J[i]))
     return TimeSyncProfile(tuple(out), lead)
+
+
+def _velocity_for_duration(T: float, A: float, J: float, v_hi: float) -> float:
+    """The velocity limit v ∈ (1/T, v_hi) at which ``double_s(1, v, A, J)`` lasts T [s], for a T
+    longer than the profile at v_hi lasts.
+
+    The root lies where the profile cruises: there the duration ``T_a(v) + 1/v`` (``T_a = A/J +
+    v/A`` for ``v J ≥ A²``, else ``2 sqrt(v/J)``) is strictly decreasing in v.  Newton's method from
+    the closed form of the first branch, safeguarded by bisection in the bracket, to rounding
+    (brentq to 1e-13 did the same with ten times the work).
+    """
+    lo, hi = 1.0 / T, v_hi  # at 1/T the ramps alone make it longer than T
+    b = T - A / J
+    disc = b * b - 4.0 / A
+    v = 2.0 / (b + math.sqrt(disc)) if b > 0.0 and disc >= 0.0 else 0.5 * (lo + hi)
+    if not (lo < v < hi):
+        v = 0.5 * (lo + hi)
+    for _ in range(200):
+        Tj, Tc, Tv, _, _ = double_s_phases(1.0, v, A, J)
+        g = Tj + Tc + Tj + Tv + Tj + Tc + Tj - T
+        if g == 0.0:
+            return v
+        if g > 0.0:
+            lo = v
+        else:
+            hi = v
+        vn = 0.5 * (lo + hi)
+        if Tv > 0.0:
+            dg = (1.0 / A if v * J >= A * A else 1.0 / math.sqrt(v * J)) - 1.0 / (v * v)
+            if dg < 0.0 and lo < v - g / dg < hi:
+                vn = v - g / dg
+        if abs(vn - v) <= 1e-15 * v or hi - lo <= 1e-15 * v:
+            return vn
+        v = vn
+    return v
