@@ -181,19 +181,25 @@ class ControllerPlanner:
         mov = adq > _EPS_DQ
         if not mov.any():
             return _SegPlan(q_a, dq, None, None, 0, "none", "none", 0, 1.0, 1.0, 0.0)
-        for what, pct in (("VEL", vel_percent), ("ACC", acc_percent)):
-            pct = np.broadcast_to(np.asarray(pct, float), (robot.dof,))
-            ok = (pct > 0) & (pct <= 100)  # NaN fails both
-            if not ok.all():
-                i = int(np.argmin(ok))
-                raise PlanningError(f"${what}_AXIS[{i + 1}] = {pct[i]:g} %: must be in (0, 100]")
-        vmax = robot.v_max * np.asarray(vel_percent, float) / 100.0
-        amax = robot.a_max * np.asarray(acc_percent, float) / 100.0
+        vel = np.asarray(vel_percent, float)
+        acc = np.asarray(acc_percent, float)
+        for what, pct in (("VEL", vel), ("ACC", acc)):
+            if not (pct.ndim == 0 and 0 < pct <= 100):
+                pct = np.broadcast_to(pct, (robot.dof,))
+                ok = (pct > 0) & (pct <= 100)  # NaN fails both
+                if not ok.all():
+                    i = int(np.argmin(ok))
+                    raise PlanningError(f"${what}_AXIS[{i + 1}] = {pct[i]:g} %: must be in (0, 100]")
+        vmax = robot.v_max * vel / 100.0
+        amax = robot.a_max * acc / 100.0
         jmax = robot.j_max
-        d = np.where(mov, adq, 1.0)  # no division by zero: still axes get an infinite limit
-        rv = np.where(mov, vmax / d, np.inf)
-        ra = np.where(mov, amax / d, np.inf)
-        rj = np.where(mov, jmax / d, np.inf)
+        if mov.all():
+            rv, ra, rj = vmax / adq, amax / adq, jmax / adq
+        else:
+            d = np.where(mov, adq, 1.0)  # no division by zero: still axes get an infinite limit
+            rv = np.where(mov, vmax / d, np.inf)
+            ra = np.where(mov, amax / d, np.inf)
+            rj = np.where(mov, jmax / d, np.inf)
         V, A, J = float(rv.min()), float(ra.min()), float(rj.min())
         iv, ia, ij = int(rv.argmin()), int(ra.argmin()), int(rj.argmin())
         if (self.options.sync or robot.sync) == Sync.TIME:
