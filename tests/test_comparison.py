@@ -186,25 +186,3 @@ def test_comparison_plan_segment_against_reference_adaptation(paper, robot_name)
         assert seg.lam == pytest.approx(lam, rel=1e-9)
         assert seg.ratio == pytest.approx(planner.options.torque_target, abs=1e-9)
     assert adapted >= 2  # T1 and T3 are torque-limited on the KR 210
-
-
-@pytest.mark.parametrize("robot_name", ["kr210", "kr210c"])
-def test_comparison_line_coefficients_batched_against_node_by_node(robot_name):
-    """The batched RNEA passes of line_coefficients (Pinocchio's rneaInParallel, one thread) give
-    the same numbers as pin.rnea node by node."""
-    from viaopt.robot import load_robot
-
-    if not hasattr(pin, "rneaInParallel"):
-        pytest.skip("this Pinocchio has no rneaInParallel: line_coefficients runs node by node")
-    robot = load_robot(robot_name)
-    rng = np.random.default_rng(7)
-    for _ in range(3):
-        qa = rng.uniform(robot.q_min, robot.q_max)
-        dq = rng.uniform(robot.q_min, robot.q_max) - qa
-        c = dyn.line_coefficients(robot, qa, dq, 17)
-        Q = qa + c.s[:, None] * dq
-        G, B, A = dyn._line_rnea_loop(robot, robot.to_urdf(Q), dq * robot.axis_sign, np.zeros_like(dq))
-        sign = robot.axis_sign
-        np.testing.assert_array_equal(c.G, G * sign - dyn.counterbalance_torque(robot, Q))
-        np.testing.assert_array_equal(c.B, B * sign)
-        np.testing.assert_array_equal(c.A, A * sign)

@@ -16,7 +16,6 @@ Batched arrays have shape (N, n): N samples of n axes.
 
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -224,63 +223,18 @@ def line_coefficients(robot: Robot, q_a, dq, n_grid: int = 33) -> LineCoefficien
     QU = robot.to_urdf(Q)
     du = dq * sign
     z = np.zeros_like(dq)
-    m = robot.model
-    if hasattr(pin, "rneaInParallel"):
-        # the three passes in one batched call (one thread; the same numbers as pin.rnea per node)
-        Qb = np.tile(QU.T, 3)
-        Vb = np.zeros((m.nv, 3 * n_grid))
-        Vb[:, n_grid:2 * n_grid] = du[:, None]
-        Ab = np.zeros((m.nv, 3 * n_grid))
-        Ab[:, 2 * n_grid:] = du[:, None]
-        out = np.empty((m.nv, 3 * n_grid))
-        pin.rneaInParallel(1, _model_pool(m), Qb, Vb, Ab, out)
-        out = out.T
-        G = out[:n_grid].copy()
-        B = out[n_grid:2 * n_grid] - G
-        A = out[2 * n_grid:] - G
-    else:
-        G, B, A = _line_rnea_loop(robot, QU, du, z)
+    m, d = robot.model, robot.data
+    rnea, grav = pin.rnea, pin.computeGeneralizedGravity
+    G = np.array([grav(m, d, q) for q in QU])
+    B = np.array([rnea(m, d, q, du, z) for q in QU])
+    A = np.array([rnea(m, d, q, z, du) for q in QU])
+    B -= G
+    A -= G
     G *= sign
     B *= sign
     A *= sign
     G -= counterbalance_torque(robot, Q)
     return LineCoefficients(s=s, A=A, B=B, G=G, dq=dq)
-
-
-def _line_rnea_loop(robot: Robot, QU: np.ndarray, du: np.ndarray, z: np.ndarray):
-    """G, B, A of :func:`line_coefficients` (before axis signs and counterbalance) node by node:
-    ``RNEA(q, 0, 0)``, ``RNEA(q, Δq, 0) − G``, ``RNEA(q, 0, Δq) − G`` [N·m, URDF axes], each (K, n)."""
-    import pinocchio as pin
-
-    m, d = robot.model, robot.data
-    G = np.array([pin.computeGeneralizedGravity(m, d, q) for q in QU])
-    B = np.array([pin.rnea(m, d, q, du, z) for q in QU]) - G
-    A = np.array([pin.rnea(m, d, q, z, du) for q in QU]) - G
-    return G, B, A
-
-
-_POOLS = threading.local()
-_POOLS_PER_THREAD = 8
-
-
-def _model_pool(model):
-    """The calling thread's one-thread ``pinocchio.ModelPool`` of ``model`` (created on first use).
-
-    A pool holds a copy of the model, taken when first used; robots' models are not changed after
-    loading (the payload is merged in at load)."""
-    import pinocchio as pin
-
-    cache = getattr(_POOLS, "by_model", None)
-    if cache is None:
-        cache = _POOLS.by_model = {}
-    hit = cache.get(id(model))
-    if hit is not None and hit[0] is model:
-        return hit[1]
-    if len(cache) >= _POOLS_PER_THREAD:
-        cache.pop(next(iter(cache)))
-    pool = pin.ModelPool(model, 1)
-    cache[id(model)] = (model, pool)  # the model is kept alive, so its id is not reused meanwhile
-    return pool
 
 
 _LINE_GRIDS: dict[int, np.ndarray] = {}
