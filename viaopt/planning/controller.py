@@ -511,7 +511,7 @@ class _LineRatio:
         self.base = None
 
     def _samples(self, Tj: float, Tc: float, Tv: float) -> np.ndarray:
-        """s, ṡ, s̈ (3, N) at the phase-locked samples (end sample excluded) of the profile with
+        """s, ṡ, s̈ (N, 3) at the phase-locked samples (end sample excluded) of the profile with
         phases ``[Tj, Tc, Tj, Tv, Tj, Tc, Tj]`` and jerk J (the states of :meth:`Profile.at`)."""
         J = self.J
         d = (Tj, Tc, Tj, Tv, Tj, Tc, Tj)
@@ -526,16 +526,13 @@ class _LineRatio:
             p = p + v * T + a * T * T / 2 + jk * T**3 / 6
             v = v + a * T + jk * T * T / 2
             a = a + jk * T
-        return np.array(E).reshape(28, 3).T @ _phase_samples(self.m[0], self.m[1], Tc > 0.0, Tv > 0.0)
+        return _phase_samples(self.m[0], self.m[1], Tc > 0.0, Tv > 0.0) @ np.array(E).reshape(28, 3)
 
     def _worst(self, w: np.ndarray, tab: np.ndarray, sd: np.ndarray) -> tuple[float, int]:
         """(worst ratio, axis) from the products w (N, 16), the gathered tables (N, 16, 2n) and ṡ (N,)."""
         n = self.n
         y = (w[:, None, :] @ tab)[:, 0]
-        fr = np.multiply.outer(sd, self.omega_s)
-        np.tanh(fr, out=fr)
-        fr *= self.coulomb
-        y[:, n:] += fr
+        y[:, n:] += self.coulomb * np.tanh(np.multiply.outer(sd, self.omega_s))
         np.abs(y, out=y)
         k = int(y.argmax())
         best = (float(y.flat[k]), k % (2 * n) % n)
@@ -546,24 +543,25 @@ class _LineRatio:
         out = self.memo_acc.get(kappa)
         if out is None:
             Tj, Tc, Tv, _, _ = double_s_phases(1.0, self.V, self.A * kappa, self.J)
-            s, sd, sdd = self._samples(Tj, Tc, Tv)
+            S = self._samples(Tj, Tc, Tv)
+            s, sd, sdd = S[:, 0], S[:, 1], S[:, 2]
             K = self.K
             x = s * (K - 1)
             i = x.astype(np.intp)
             np.minimum(i, K - 2, out=i)
             t = x - i
             N = s.size
-            Tp = np.empty((4, N))  # powers of t
-            Tp[0] = 1.0
-            Tp[1] = t
-            np.multiply(t, t, out=Tp[2])
-            np.multiply(Tp[2], t, out=Tp[3])
-            M = np.empty((4, N))  # s̈, ṡ², 1, ṡ
-            M[0] = sdd
-            np.multiply(sd, sd, out=M[1])
-            M[2] = 1.0
-            M[3] = sd
-            w = np.multiply(Tp.T[:, :, None], M.T[:, None, :]).reshape(N, 16)
+            Tp = np.empty((N, 4))
+            Tp[:, 0] = 1.0
+            Tp[:, 1] = t
+            np.multiply(t, t, out=Tp[:, 2])
+            np.multiply(Tp[:, 2], t, out=Tp[:, 3])
+            M = np.empty((N, 4))
+            M[:, 0] = sdd
+            np.multiply(sd, sd, out=M[:, 1])
+            M[:, 2] = 1.0
+            M[:, 3] = sd
+            w = (Tp[:, :, None] * M[:, None, :]).reshape(N, 16)
             tab = self.table.take(i, axis=0)
             out = self.memo_acc[kappa] = self._worst(w, tab, sd)
             if kappa == 1.0:
@@ -588,8 +586,8 @@ _PHASE_SAMPLES: dict = {}
 
 
 def _phase_samples(m_short: int, m_long: int, plateau: bool, cruise: bool) -> np.ndarray:
-    """The phase-locked samples of :func:`_phase_locked_times` as a matrix (28, N) of the powers
-    0…3 of each sample's phase fraction in its phase's four rows; the end sample excluded and,
+    """The phase-locked samples of :func:`_phase_locked_times` as a matrix (N, 28) of the powers
+    0…3 of each sample's phase fraction in its phase's four columns; the end sample excluded and,
     without a plateau (``T_c = 0``) or a cruise (``T_v = 0``), those phases' samples too (they
     coincide with the next phase's first)."""
     key = (m_short, m_long, plateau, cruise)
@@ -599,9 +597,9 @@ def _phase_samples(m_short: int, m_long: int, plateau: bool, cruise: bool) -> np
         counts = [m_long if k in (1, 3, 5) else m_short for k in keep]
         idx = np.concatenate([np.full(c, k) for k, c in zip(keep, counts)])
         frac = np.concatenate([np.arange(c) / c for c in counts])
-        out = np.zeros((28, idx.size))
+        out = np.zeros((idx.size, 28))
         for p in range(4):
-            out[4 * idx + p, np.arange(idx.size)] = frac**p
+            out[np.arange(idx.size), 4 * idx + p] = frac**p
         _PHASE_SAMPLES[key] = out
     return out
 
