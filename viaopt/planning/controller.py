@@ -47,7 +47,7 @@ from ..errors import PlanningError
 from ..modes import Sync
 from ..robot import dynamics as dyn
 from ..robot.model import Robot
-from .profiles import Profile, TimeSyncProfile, double_s, time_synchronized
+from .profiles import Profile, TimeSyncProfile, double_s, double_s_phases, time_synchronized
 from .trajectory import (
     MAX_MOTION_S,
     Hold,
@@ -189,19 +189,25 @@ class ControllerPlanner:
         mov = adq > _EPS_DQ
         if not mov.any():
             return _SegPlan(q_a, dq, None, None, 0, "none", "none", 0, 1.0, 1.0, 0.0)
-        for i, p in enumerate(np.broadcast_to(vel_percent, (robot.dof,))):
-            if not (0 < p <= 100):
-                raise PlanningError(f"$VEL_AXIS[{i + 1}] = {p:g} %: must be in (0, 100]")
-        for i, p in enumerate(np.broadcast_to(acc_percent, (robot.dof,))):
-            if not (0 < p <= 100):
-                raise PlanningError(f"$ACC_AXIS[{i + 1}] = {p:g} %: must be in (0, 100]")
-        vmax = robot.v_max * np.asarray(vel_percent, float) / 100.0
-        amax = robot.a_max * np.asarray(acc_percent, float) / 100.0
+        vel = np.asarray(vel_percent, float)
+        acc = np.asarray(acc_percent, float)
+        for what, pct in (("VEL", vel), ("ACC", acc)):
+            if not (pct.ndim == 0 and 0 < pct <= 100):
+                pct = np.broadcast_to(pct, (robot.dof,))
+                ok = (pct > 0) & (pct <= 100)  # NaN fails both
+                if not ok.all():
+                    i = int(np.argmin(ok))
+                    raise PlanningError(f"${what}_AXIS[{i + 1}] = {pct[i]:g} %: must be in (0, 100]")
+        vmax = robot.v_max * vel / 100.0
+        amax = robot.a_max * acc / 100.0
         jmax = robot.j_max
-        with np.errstate(divide="ignore"):
-            rv = np.where(mov, vmax / np.where(mov, adq, 1.0), np.inf)
-            ra = np.where(mov, amax / np.where(mov, adq, 1.0), np.inf)
-            rj = np.where(mov, jmax / np.where(mov, adq, 1.0), np.inf)
+        if mov.all():
+            rv, ra, rj = vmax / adq, amax / adq, jmax / adq
+        else:
+            d = np.where(mov, adq, 1.0)  # no division by zero: still axes get an infinite limit
+            rv = np.where(mov, vmax / d, np.inf)
+            ra = np.where(mov, amax / d, np.inf)
+            rj = np.where(mov, jmax / d, np.inf)
         V, A, J = float(rv.min()), float(ra.min()), float(rj.min())
         iv, ia, ij = int(rv.argmin()), int(ra.argmin()), int(rj.argmin())
         if (self.options.sync or robot.sync) == Sync.TIME:
@@ -209,14 +215,14 @@ class ControllerPlanner:
         base = double_s(1.0, V, A, J)
         leading = iv if base.durations[3] > 0 else ia
         kin_limit, kin_axis = _kinematic_limit(base, iv, ia, ij)
-        if self.options.policy == "none":
-            coeffs = dyn.line_coefficients(robot, q_a, dq, self.options.line_grid)
-            ratio, _ = self._torque_ratio(robot, dq, coeffs, base)
-            return _SegPlan(q_a, dq, base, coeffs, leading + 1, kin_limit, "none", kin_axis + 1, 1.0, 1.0, ratio)
-
         coeffs = dyn.line_coefficients(robot, q_a, dq, self.options.line_grid)
+        fast = _LineRatio(robot, dq, coeffs, V, A, J, self.options.samples_per_phase,
+                          self.options.samples_per_long_phase, self.options.temperature_C)
+        r1, ax1 = fast.acc(1.0)
+        if self.options.policy == "none":
+            return _SegPlan(q_a, dq, base, coeffs, leading + 1, kin_limit, "none", kin_axis + 1, 1.0, 1.0, r1)
+
         target = self.options.torque_target
-        r1, ax1 = self._torque_ratio(robot, dq, coeffs, base)
         if r1 <= target:
             return _SegPlan(q_a, dq, base, coeffs, leading + 1, kin_limit, "none", kin_axis + 1, 1.0, 1.0, r1)
 
@@ -229,8 +235,9 @@ class ControllerPlanner:
                 f"of the motion from {np.round(np.degrees(q_a), 2).tolist()} deg: payload too heavy for this pose")
 
         how, prof, kappa, lam = _adapt(base, lambda kappa: double_s(1.0, V, A * kappa, J),
-                                       lambda prof: self._torque_ratio(robot, dq, coeffs, prof)[0] - target, ax1)
-        ratio, axis = self._torque_ratio(robot, dq, coeffs, prof)
+                                       lambda kappa: fast.acc(kappa)[0] - target,
+                                       lambda lam: fast.time(lam)[0] - target, ax1)
+        ratio, axis = fast.acc(kappa) if how == "acceleration-scale" else fast.time(lam)
         return _SegPlan(q_a, dq, prof, coeffs, leading + 1, "torque", how, axis + 1, kappa, lam, ratio)
 
     def _plan_time_sync(self, robot: Robot, q_a, dq, rv, ra, rj, mov) -> _SegPlan:
@@ -244,9 +251,23 @@ class ControllerPlanner:
         if self.options.policy == "none" or r1 <= target:
             return _SegPlan(q_a, dq, base, None, lead + 1, kin_limit, "none", lead + 1, 1.0, 1.0, r1)
 
-        how, prof, kappa, lam = _adapt(base, lambda kappa: time_synchronized(rv, ra * kappa, rj, mov),
-                                       lambda prof: self._torque_ratio(robot, dq, None, prof, q_a)[0] - target, ax1)
-        ratio, axis = self._torque_ratio(robot, dq, None, prof, q_a)
+        memo: dict = {}
+
+        def ratio_of(key, build):
+            if key not in memo:
+                prof = build()
+                memo[key] = (prof, self._torque_ratio(robot, dq, None, prof, q_a))
+            return memo[key]
+
+        def acc_profile(kappa):
+            return base if kappa == 1.0 else ratio_of(("k", kappa), lambda: time_synchronized(rv, ra * kappa, rj, mov))[0]
+
+        memo[("k", 1.0)] = (base, (r1, ax1))
+        how, prof, kappa, lam = _adapt(
+            base, acc_profile,
+            lambda kappa: ratio_of(("k", kappa), lambda: time_synchronized(rv, ra * kappa, rj, mov))[1][0] - target,
+            lambda lam: ratio_of(("l", lam), lambda: base.scaled_in_time(lam))[1][0] - target, ax1)
+        ratio, axis = memo[("k", kappa) if how == "acceleration-scale" else ("l", lam)][1]
         return _SegPlan(q_a, dq, prof, None, lead + 1, "torque", how, axis + 1, kappa, lam, ratio)
 
     # ------------------------------------------------------------------ blends
@@ -604,30 +625,180 @@ def _peak(t: np.ndarray, m: np.ndarray) -> float:
     return best
 
 
-def _adapt(base, with_acc_scale, violation, axis: int):
+class _LineRatio:
+    """Worst torque ratio of one straight-line segment for the double-S profiles the adaptation
+    tries: the fast path of :meth:`ControllerPlanner._torque_ratio` (phase synchronization).
+
+    The same phase-locked samples (:func:`_phase_locked_times`), the same A/B/G cubic Hermite
+    (:meth:`LineCoefficients.at`) and the same motor torque (:func:`dyn.motor_state_from_gear`,
+    :func:`dyn.torque_ratio`), equal up to rounding.  What does not depend on the profile is
+    computed once per segment: one table per grid interval maps the 16 products
+    ``t^c · (s̈, ṡ², 1, ṡ)`` (t the local Hermite coordinate, c = 0…3) to the gear torques over their
+    limits and the motor torques without Coulomb friction over theirs (``(K−1, 16, 2n)``), so a
+    profile costs one gathered matrix product plus the friction ``tanh``; the end sample (at rest at
+    s = 1) is constant.  For the time stretch λ the base profile's samples are kept (stretching
+    keeps s and divides ṡ by λ, s̈ by λ²).  Samples of a phase of zero duration are skipped (they
+    repeat the next phase's first sample).  Results are memoized per κ and λ.
+
+    Parameters
+    ----------
+    robot : Robot
+    dq : ndarray, (n,)
+        Segment displacement [rad].
+    coeffs : LineCoefficients
+        A/B/G tables of the segment.
+    V, A, J : float
+        Limits of the path parameter s [1/s, 1/s², 1/s³] of the unadapted profile.
+    m_short, m_long : int
+        Samples per jerk phase and per constant-acceleration or cruise phase.
+    temperature_C : float or None
+        Motor temperature for the friction [°C].
+    """
+
+    def __init__(self, robot: Robot, dq: np.ndarray, coeffs: dyn.LineCoefficients, V: float, A: float, J: float,
+                 m_short: int, m_long: int, temperature_C: float | None):
+        self.V, self.A, self.J = V, A, J
+        self.m = (m_short, m_long)
+        n = dq.size
+        self.n = n
+        self.K = coeffs.s.size
+        u = robot.gear_ratio
+        fc, fv = robot.friction(temperature_C)
+        tmax, gmax = robot.max_motor_torque, robot.max_gear_torque
+        C = coeffs._poly().reshape(self.K - 1, 4, 3, n)  # interval, power of t, (A, B, G), axis
+        tab = np.zeros((self.K - 1, 4, 4, 2 * n))
+        tab[:, :, :3, :n] = C / gmax
+        tab[:, :, :3, n:] = C / (u * tmax)
+        tab[:, 0, 0, n:] += robot.rotor_inertia * u * dq / tmax  # J_m u q̈
+        tab[:, 0, 3, n:] = fv * u * dq / tmax  # viscous friction
+        self.table = tab.reshape(self.K - 1, 16, 2 * n)
+        self.coulomb = fc / tmax
+        self.omega_s = u * dq / dyn.FRICTION_SMOOTHING_RAD_S  # motor speed / smoothing per unit ṡ
+        # the end sample: at rest at s = 1 (gear = G(1), the last node; no friction, no inertia)
+        g_end = coeffs.G[-1]
+        r_end = np.maximum(np.abs(g_end / u) / tmax, np.abs(g_end) / gmax)
+        self.end = (float(r_end.max()), int(r_end.argmax()))
+        self.memo_acc: dict[float, tuple[float, int]] = {}
+        self.memo_time: dict[float, tuple[float, int]] = {}
+        self.base = None
+
+    def _samples(self, Tj: float, Tc: float, Tv: float) -> np.ndarray:
+        """s, ṡ, s̈ (N, 3) at the phase-locked samples (end sample excluded) of the profile with
+        phases ``[Tj, Tc, Tj, Tv, Tj, Tc, Tj]`` and jerk J (the states of :meth:`Profile.at`)."""
+        J = self.J
+        d = (Tj, Tc, Tj, Tv, Tj, Tc, Tj)
+        js = (J, 0.0, -J, 0.0, -J, 0.0, J)
+        E = []
+        p = v = a = 0.0
+        for k in range(7):
+            T = d[k]
+            jk = js[k]
+            # s, ṡ, s̈ of the phase as polynomials in the phase fraction f = τ/T, powers 0…3
+            E += [p, v, a, v * T, a * T, jk * T, a * T * T / 2, jk * T * T / 2, 0.0, jk * T**3 / 6, 0.0, 0.0]
+            p = p + v * T + a * T * T / 2 + jk * T**3 / 6
+            v = v + a * T + jk * T * T / 2
+            a = a + jk * T
+        return _phase_samples(self.m[0], self.m[1], Tc > 0.0, Tv > 0.0) @ np.array(E).reshape(28, 3)
+
+    def _worst(self, w: np.ndarray, tab: np.ndarray, sd: np.ndarray) -> tuple[float, int]:
+        """(worst ratio, axis) from the products w (N, 16), the gathered tables (N, 16, 2n) and ṡ (N,)."""
+        n = self.n
+        y = (w[:, None, :] @ tab)[:, 0]
+        y[:, n:] += self.coulomb * np.tanh(np.multiply.outer(sd, self.omega_s))
+        np.abs(y, out=y)
+        k = int(y.argmax())
+        best = (float(y.flat[k]), k % (2 * n) % n)
+        return best if best[0] >= self.end[0] else self.end
+
+    def acc(self, kappa: float) -> tuple[float, int]:
+        """(worst ratio, axis) of ``double_s(1, V, A κ, J)``."""
+        out = self.memo_acc.get(kappa)
+        if out is None:
+            Tj, Tc, Tv, _, _ = double_s_phases(1.0, self.V, self.A * kappa, self.J)
+            S = self._samples(Tj, Tc, Tv)
+            s, sd, sdd = S[:, 0], S[:, 1], S[:, 2]
+            K = self.K
+            x = s * (K - 1)
+            i = x.astype(np.intp)
+            np.minimum(i, K - 2, out=i)
+            t = x - i
+            N = s.size
+            Tp = np.empty((N, 4))
+            Tp[:, 0] = 1.0
+            Tp[:, 1] = t
+            np.multiply(t, t, out=Tp[:, 2])
+            np.multiply(Tp[:, 2], t, out=Tp[:, 3])
+            M = np.empty((N, 4))
+            M[:, 0] = sdd
+            np.multiply(sd, sd, out=M[:, 1])
+            M[:, 2] = 1.0
+            M[:, 3] = sd
+            w = (Tp[:, :, None] * M[:, None, :]).reshape(N, 16)
+            tab = self.table.take(i, axis=0)
+            out = self.memo_acc[kappa] = self._worst(w, tab, sd)
+            if kappa == 1.0:
+                self.base = (w, tab, sd)
+        return out
+
+    def time(self, lam: float) -> tuple[float, int]:
+        """(worst ratio, axis) of the base profile stretched in time by λ (``scaled_in_time``)."""
+        out = self.memo_time.get(lam)
+        if out is None:
+            if self.base is None:
+                self.acc(1.0)
+            w, tab, sd = self.base
+            il = 1.0 / lam
+            il2 = il * il
+            scale = np.tile([il2, il2, 1.0, il], 4)  # (s̈, ṡ², 1, ṡ) stretched
+            out = self.memo_time[lam] = self._worst(w * scale, tab, sd * il)
+        return out
+
+
+_PHASE_SAMPLES: dict = {}
+
+
+def _phase_samples(m_short: int, m_long: int, plateau: bool, cruise: bool) -> np.ndarray:
+    """The phase-locked samples of :func:`_phase_locked_times` as a matrix (N, 28) of the powers
+    0…3 of each sample's phase fraction in its phase's four columns; the end sample excluded and,
+    without a plateau (``T_c = 0``) or a cruise (``T_v = 0``), those phases' samples too (they
+    coincide with the next phase's first)."""
+    key = (m_short, m_long, plateau, cruise)
+    out = _PHASE_SAMPLES.get(key)
+    if out is None:
+        keep = [k for k in range(7) if k in (0, 2, 4, 6) or (k == 3 and cruise) or (k in (1, 5) and plateau)]
+        counts = [m_long if k in (1, 3, 5) else m_short for k in keep]
+        idx = np.concatenate([np.full(c, k) for k, c in zip(keep, counts)])
+        frac = np.concatenate([np.arange(c) / c for c in counts])
+        out = np.zeros((idx.size, 28))
+        for p in range(4):
+            out[np.arange(idx.size), 4 * idx + p] = frac**p
+        _PHASE_SAMPLES[key] = out
+    return out
+
+
+def _adapt(base, with_acc_scale, acc_violation, time_violation, axis: int):
     """The per-segment torque adaptation: the faster of (a) one acceleration scale κ and (b) one
     uniform time stretch λ that bring the segment's worst point to the target (continuous roots).
 
-    ``with_acc_scale(κ)`` builds the profile with accelerations × κ; ``violation(profile)`` is the
-    worst torque ratio minus the target.  Returns (how, profile, κ, λ)."""
+    ``with_acc_scale(κ)`` builds the profile with accelerations × κ; ``acc_violation(κ)`` is the
+    worst torque ratio of that profile minus the target, ``time_violation(λ)`` the same for
+    ``base.scaled_in_time(λ)`` (both called repeatedly at the same arguments: memoize them).
+    Returns (how, profile, κ, λ)."""
     candidates = []
     k_lo = 1e-4
-    if violation(with_acc_scale(k_lo)) < 0:
-        kappa = brentq(lambda k: violation(with_acc_scale(k)), k_lo, 1.0, xtol=1e-12, rtol=1e-12)
+    if acc_violation(k_lo) < 0:
+        kappa = brentq(acc_violation, k_lo, 1.0, xtol=1e-12, rtol=1e-12)
         candidates.append(("acceleration-scale", with_acc_scale(kappa), kappa, 1.0))
-
-    def f_time(lam):
-        return violation(base.scaled_in_time(lam))
 
     # only worth solving if the stretch that matches the acceleration-scale duration is admissible
     # (then the time-scale root is at least as fast); velocity terms make it the faster one
     lam_match = candidates[0][1].duration / base.duration if candidates else None
-    if lam_match is None or f_time(lam_match) <= 0:
+    if lam_match is None or time_violation(lam_match) <= 0:
         lam_hi = lam_match if lam_match is not None else 2.0
-        while f_time(lam_hi) > 0 and lam_hi < 1e4:
+        while time_violation(lam_hi) > 0 and lam_hi < 1e4:
             lam_hi *= 2.0
-        if f_time(lam_hi) <= 0:
-            lam = brentq(f_time, 1.0, lam_hi, xtol=1e-12, rtol=1e-12)
+        if time_violation(lam_hi) <= 0:
+            lam = brentq(time_violation, 1.0, lam_hi, xtol=1e-12, rtol=1e-12)
             candidates.append(("time-scale", base.scaled_in_time(lam), 1.0, lam))
     if not candidates:
         raise PlanningError(f"axis A{axis + 1}: no admissible profile within the torque limits")
@@ -637,8 +808,9 @@ def _adapt(base, with_acc_scale, violation, axis: int):
 def _union_times(prof, m: int) -> np.ndarray:
     """Every axis' phase boundaries plus ``8 m`` equal steps over the whole duration [s]: the check
     samples of a time-synchronized profile (continuous in the profile's times)."""
-    tb = prof.boundaries
-    return np.unique(np.concatenate([tb, tb[-1] * np.arange(8 * m) / (8 * m)]))
+    tb = [p.boundaries for p in prof.profiles if p is not None]
+    T = max(b[-1] for b in tb)
+    return np.unique(np.concatenate(tb + [T * np.arange(8 * m) / (8 * m)]))
 
 
 _PHASE_GRID: dict = {}
