@@ -567,7 +567,7 @@ class _BlendCheck:
         v = float(smp.kinematic[j])
         if v > 0 or self.target is None or smp.stop[j] == smp.first[j]:
             return v
-        if not smp.full:
+        if j not in smp.full:
             open_ = np.flatnonzero((smp.kinematic <= 0) & (smp.stop > smp.first))
             idx = np.concatenate([np.arange(smp.first[i], smp.stop[i]) for i in open_])
             st = dyn.motor_state(self.robot, smp.q[idx], smp.qd[idx], smp.qdd[idx], self.temperature_C)
