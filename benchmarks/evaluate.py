@@ -1,5 +1,8 @@
 """Benchmark: one candidate evaluation (plan + dynamics + grid energy, 4 ms sampling) against the
-floor of Pinocchio's RNEA alone over the same samples.  Prints JSON.
+floor of Pinocchio's RNEA alone over the same samples (one ``pin.rnea`` call per sample), with
+the plan and the energy evaluation also timed alone, and the batched RNEA the evaluation uses
+(``rnea_batched_ms``: Pinocchio's ``rneaInParallel`` on one thread, about half the loop's cost).
+Prints JSON.
 
 Cases: T1 as a single motion; T1–T4 with the paper's energy via-point (Table 1, at the §4
 velocity override) and with its time via-point; T3 with three via-points (the energy via and two
@@ -20,6 +23,7 @@ from viaopt.energy import evaluate_trajectory
 from viaopt.planning import ControllerPlanner, motion
 from viaopt.report.paper import PAPER_VIAS, TRAJECTORIES_DEG
 from viaopt.robot import load_robot
+from viaopt.robot.dynamics import rnea_urdf
 
 
 def best_of(f, n):
@@ -75,8 +79,15 @@ def measure(robot, planner, start, motions, dt, repeat):
         for k in range(s.t.size):
             pin.rnea(m, d, qu[k], vu[k], au[k])
 
-    e, f = best_of(full, repeat), best_of(floor, repeat)
+    def batched():
+        rnea_urdf(m, qu, vu, au)
+
+    res = planner.plan(robot, start, motions)
+    e, f, fb = best_of(full, repeat), best_of(floor, repeat), best_of(batched, repeat)
+    p = best_of(lambda: planner.plan(robot, start, motions), repeat)
+    en = best_of(lambda: evaluate_trajectory(robot, res.trajectory, dt=dt), repeat)
     return {"samples": int(s.t.size), "eval_ms": 1e3 * e, "rnea_floor_ms": 1e3 * f, "ratio": e / f,
+            "rnea_batched_ms": 1e3 * fb, "plan_ms": 1e3 * p, "energy_ms": 1e3 * en,
             "travel_time_s": ev.travel_time_s, "energy_J": ev.energy_J}
 
 
