@@ -4,7 +4,8 @@ and the energy evaluation (dynamics and grid energy at 4 ms).  Prints JSON.
 
     python benchmarks/profile_evaluate.py [--robot kr210] [--repeat 20] [--reference]
 
-``--reference`` uses the plain bisection of single blend checks (the reference of the blend search).
+``--reference`` uses the plain bisection of full blend checks, one start per check (the reference of
+the blend search).
 """
 
 import argparse
@@ -58,7 +59,8 @@ def main():
     planner = ControllerPlanner()
     if a.reference:
         planner._bisection_levels = 1
-    out = {"robot": robot.name, "bisection_levels_per_pass": planner._bisection_levels, "cases": {}}
+        planner._kinematics_first = False
+    out = {"robot": robot.name, "bisection_levels_per_pass": getattr(planner, "_bisection_levels", None), "cases": {}}
     for name, (start, motions) in cases(robot).items():
         out["cases"][name] = parts(robot, planner, start, motions, a.repeat)
     print(json.dumps(out, indent=2))

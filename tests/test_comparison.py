@@ -94,16 +94,23 @@ def _blend_chains(robot, paper):
 
 
 def test_comparison_blend_search_against_bisection_of_full_checks(kr210, paper):
-    """The blend search that follows three bisection levels per vectorized pass finds the start a
-    plain bisection of single window checks finds, on 20 blends of T1–T4."""
+    """The blend search (the kinematic crossing bisected first, torques checked at it; three
+    bisection levels per vectorized pass) finds the start a plain bisection of full window checks
+    (torques at every step, one start per check) finds, on 20 blends of T1–T4."""
     from viaopt.planning import ControllerPlanner
 
     fast, reference = ControllerPlanner(), ControllerPlanner()
     reference._bisection_levels = 1
+    reference._kinematics_first = False
+    same = 0
     for start, motions in _blend_chains(kr210, paper):
         a, b = fast.plan(kr210, start, motions), reference.plan(kr210, start, motions)
-        assert a.duration == pytest.approx(b.duration, rel=1e-12)
-        assert a.motions[0].blend_overlap_s == pytest.approx(b.motions[0].blend_overlap_s, rel=1e-9, abs=1e-12)
+        # where the torques bind above the kinematic crossing the bisection restarts from it, so the
+        # two agree to the bisection's tolerance (1e-6 of the blend's range, < 2 µs here), else exactly
+        assert a.duration == pytest.approx(b.duration, abs=2e-6)
+        assert a.motions[0].blend_overlap_s == pytest.approx(b.motions[0].blend_overlap_s, abs=2e-6)
+        same += a.duration == b.duration
+    assert same >= 15  # most of them exactly
 
 def _segment_limits(robot, qa, qb):
     """The path-parameter limits (V, A, J) plan_segment uses at 100 % overrides."""

@@ -151,6 +151,9 @@ class ControllerPlanner:
     #: Bisection levels per vectorized pass of the blend search (1: plain bisection, the reference
     #: the comparison tests hold the default to; same result, more calls).
     _bisection_levels = 3
+    #: Bisect the kinematic limits' crossing first and check the torques only at it (False: every
+    #: bisection step checks the torques too; the reference of the comparison tests).
+    _kinematics_first = True
 
     def __init__(self, options: ControllerOptions | None = None, **kw):
         self.options = replace(options or ControllerOptions(), **kw)
@@ -330,8 +333,21 @@ class ControllerPlanner:
             smp = c.samples(t_b + np.asarray(xs) * span)
             return lambda j: c.violation(smp, j) > 0
 
+        def kinematic_signs(xs):
+            smp = c.samples(t_b + np.asarray(xs) * span)
+            return lambda j: smp.kinematic[j] > 0
+
         # 1e-6 of the blend window: far below the optimizer's finite-difference scale
-        th = _bisect(signs, theta[i], theta[i - 1], 1e-6, self._bisection_levels)
+        xtol, levels, bad_end = 1e-6, self._bisection_levels, theta[i]
+        if self._kinematics_first and scan.kinematic[i] > 0:
+            # the kinematic limits' crossing first (no torques); where the torques hold there too,
+            # that is the start, else the torques' crossing lies above it
+            th = _bisect(kinematic_signs, theta[i], theta[i - 1], xtol, levels)
+            smp = c.samples(np.array([t_b + th * span]))
+            if c.violation(smp, 0) <= 0:
+                return t_b + th * span, None
+            bad_end = th  # kinematically admissible, but its torques break a limit
+        th = _bisect(signs, bad_end, theta[i - 1], xtol, levels)
         return t_b + th * span, None
 
     # ------------------------------------------------------------------ sequence
