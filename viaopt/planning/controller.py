@@ -435,7 +435,7 @@ def _bisect(signs, bad: float, good: float, xtol: float, levels_per_pass: int = 
     jumps where the binding sample changes (often at the crossing itself: on the admissible side a
     plateau just below zero where a motion runs at its own limit, on the other the superposition's
     rising peak), and it jumps where a velocity reversal enters the window.  On the benchmark's
-    blends Brent's method took 11–37 evaluations after the scan, bisection a fixed 9–19.
+    blends Brent's method took 4–37 evaluations after the scan, bisection a fixed 9–19.
     """
     width = abs(good - bad)
     while width > xtol:
@@ -512,6 +512,7 @@ class _BlendCheck:
         self.ev = np.concatenate([sg.t0 + sg.profile.boundaries for sg in moving])
 
     def _kinematics(self, t: np.ndarray, u: np.ndarray):
+        """q, qd, qdd (N, n) of the blend at times t (N,) [s], the next segment started at u (N,) [s]."""
         q = np.broadcast_to(self.q0, (t.size, self.q0.size)).copy()
         qd = np.zeros_like(q)
         qdd = np.zeros_like(q)
@@ -602,7 +603,10 @@ def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray, n_groups: int) -> 
     (0 … n_groups − 1, each present) and by time ``t`` [s] within it."""
     first = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
     last = np.r_[first[1:], g.size] - 1
-    k = np.lexsort((-m, g))[first]  # the best sample of each group
+    # the best sample of each group (the first of equal ones)
+    best = np.maximum.reduceat(m, first)
+    idx = np.where(m == best[g], np.arange(g.size), g.size)
+    k = np.minimum.reduceat(idx, first)
     y1 = m[k]
     has = (k > first) & (k < last)
     k0, k2 = np.where(has, k - 1, k), np.where(has, k + 1, k)
