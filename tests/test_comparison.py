@@ -94,9 +94,11 @@ def _blend_chains(robot, paper):
 
 
 def test_comparison_blend_search_against_bisection_of_full_checks(kr210, paper):
-    """The blend search (the kinematic crossing bisected first, torques checked at it; three
-    bisection levels per vectorized pass) finds the start a plain bisection of full window checks
-    (torques at every step, one start per check) finds, on 20 blends of T1–T4."""
+    """The blend search's strategy (the kinematic crossing bisected first, torques checked at it;
+    three bisection levels per vectorized pass) against a plain bisection of the same check (torques
+    at every step, one start per check), on 20 blends of T1–T4: the same start, or one within the
+    bisection's tolerance where the torques bind above the kinematic crossing.  (Not against the
+    search before issue #12, whose window sampling differed: the paper's optima guard that.)"""
     from viaopt.planning import ControllerPlanner
 
     fast, reference = ControllerPlanner(), ControllerPlanner()
@@ -111,6 +113,7 @@ def test_comparison_blend_search_against_bisection_of_full_checks(kr210, paper):
         assert a.motions[0].blend_overlap_s == pytest.approx(b.motions[0].blend_overlap_s, abs=2e-6)
         same += a.duration == b.duration
     assert same >= 15  # most of them exactly
+
 
 def _segment_limits(robot, qa, qb):
     """The path-parameter limits (V, A, J) plan_segment uses at 100 % overrides."""

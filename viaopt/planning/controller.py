@@ -18,15 +18,21 @@
   is ``CPTP % × ½`` of its distance (100 % = half way), and at most half of the next
   motion's distance (both measured on the leading axis, in s).  The two profiles are
   superposed.  If the blend would break a velocity, acceleration or torque limit, its start is
-  delayed until it holds for that start and every later one: the starts 1 − 2^-j of the way from
-  the approximation point to the exact stop (j = 10 … 1, then the approximation point itself) are
-  checked from the top down, and the crossing below the first that fails is bisected to 1e-6 of
-  that way (:class:`_BlendCheck`, :func:`_bisect`).  The check samples the window on a grid
-  anchored at its end (so the samples do not move with the trial start and their number follows
-  the window's length) plus every phase boundary and every point where an axis' superposed
-  acceleration crosses zero: it is exact for the kinematic limits, since the superposed
-  acceleration is piecewise linear, its peaks sit at the phase boundaries and the velocity peaks
-  at those zeros; a motion that itself runs at a limit does not count as a violation.  In the
+  delayed until it holds for that start and every later one.  "Every later one" is checked at
+  the exact stop and the starts 1 − 2^-j of the way from the approximation point to it (j = 10 …
+  1, then the approximation point itself), from the top down; the crossing between the first that
+  fails and the start above it is bisected to 1e-6 of that way (:class:`_BlendCheck`,
+  :func:`_bisect`), so a violating band between two checked starts can be missed.  If even the
+  exact stop fails (an earlier segment still moving), the next segment starts there.  The check
+  samples the window on a grid anchored at its end (so the samples do not move with the trial
+  start and their number follows the window's length) plus every phase boundary and every point
+  where an axis' superposed acceleration crosses zero: since the superposed acceleration is
+  piecewise linear, its peaks sit at the boundaries and the velocity peaks at those zeros, so no
+  kinematic peak is missed.  The peak is then refined by a parabola through the worst sample and
+  its neighbours; at a corner (a phase boundary, a motion reaching its own limit) that parabola
+  can overshoot, so the check is conservative and may delay a blend more than a dense check would
+  (a review found 0.155 s on one random T2 chain).  A motion that itself runs at a limit does not
+  count as a violation.  In the
   blend the jerk may reach the sum of both motions' jerks (``blend_acceleration_limit=False``
   lets the accelerations add up too, holding only the drive's hard limits, motor speed and
   torque).  The travel time is the latest segment end.
@@ -274,7 +280,7 @@ class ControllerPlanner:
         return _SegPlan(q_a, dq, prof, None, lead + 1, "torque", how, axis + 1, kappa, lam, ratio)
 
     # ------------------------------------------------------------------ blends
-    def _blend_start(self, robot: Robot, q_start: np.ndarray, segs: list[Segment], nxt: _SegPlan, k: int,
+    def _blend_start(self, robot: Robot, q_start: np.ndarray, segs: list[Segment], nxt: _SegPlan,
                      t_b: float, seg_end: float, vlim: np.ndarray, alim: np.ndarray):
         """Where the next segment starts in a C_PTP blend: (start time [s], replacement plan or None).
 
@@ -318,7 +324,8 @@ class ControllerPlanner:
         # admissible: scan down from the exact stop (θ = 1 − 2^-j, j = 10 … 1, then 0) to the first
         # violation, then bisect that crossing.  (The admissible set can have holes; taking its top
         # component keeps the travel time continuous in the targets.)  The scan's starts are sampled
-        # in one pass, the bisection's next levels likewise; torques only where a sign needs them.
+        # in one pass, the bisection's next levels likewise; torques only for a pass whose signs need
+        # them, then for all of its kinematically admissible starts at once.
         c = check(nxt.profile)
         span = seg_end - t_b
         theta = np.array([1.0] + [1.0 - 0.5**j for j in range(10, 0, -1)] + [0.0])
@@ -341,7 +348,10 @@ class ControllerPlanner:
         xtol, levels, bad_end = 1e-6, self._bisection_levels, theta[i]
         if self._kinematics_first and scan.kinematic[i] > 0:
             # the kinematic limits' crossing first (no torques); where the torques hold there too,
-            # that is the start, else the torques' crossing lies above it
+            # that is the start, else the bisection goes on above it with torques.  (Where a torque
+            # band lies above the kinematic crossing but the plain bisection's path misses it, or the
+            # other way round, the two differ: 153 of 160 random chains were identical in a review,
+            # one differed by 37 ms.)
             th = _bisect(kinematic_signs, theta[i], theta[i - 1], xtol, levels)
             smp = c.samples(np.array([t_b + th * span]))
             if c.violation(smp, 0) <= 0:
@@ -397,7 +407,7 @@ class ControllerPlanner:
             nm = motions[k + 1]
             vlim = robot.v_max * np.maximum(m.vel_percent, nm.vel_percent) / 100.0 * (1 + 1e-9)
             alim = robot.a_max * np.maximum(m.acc_percent, nm.acc_percent) / 100.0 * (1 + 1e-9)
-            t, stretched = self._blend_start(robot, np.asarray(start, float), segs, nxt, k, t_b, seg_end, vlim, alim)
+            t, stretched = self._blend_start(robot, np.asarray(start, float), segs, nxt, t_b, seg_end, vlim, alim)
             if stretched is not None:
                 plans[k + 1] = stretched
             overlaps[k] = max(seg_end - t, 0.0)
@@ -428,8 +438,8 @@ def _bisect(signs, bad: float, good: float, xtol: float, levels_per_pass: int = 
     ``bad`` violates, ``good`` does not.  Returns the bisection's admissible end (within ``xtol`` of a
     crossing).  With ``levels_per_pass`` L > 1 each call of ``signs`` prepares the 2^L − 1 points
     that split the bracket into 2^L equal parts and the bisection's next L steps are followed on
-    them: the same result (every point the bisection could visit is prepared), and only the L
-    points on the bisection's path are asked.
+    them: the same result up to rounding (every point the bisection could visit is prepared), and
+    only the L points on the bisection's path are asked.
 
     Bisection, not Brent's method: the violation of a blend is a maximum over samples, so its slope
     jumps where the binding sample changes (often at the crossing itself: on the admissible side a
@@ -495,8 +505,9 @@ class _BlendCheck:
     anchored at the window's end, so the samples do not move with the start and their number is
     proportional to the window: the check is continuous in the start), the profiles' phase
     boundaries in the window (where the superposed acceleration peaks: it is linear between them, so
-    every velocity peak sits where an acceleration crosses zero, also sampled: the velocity check is
-    exact) and, after an axis' velocity reversal, a few samples where Coulomb friction flips.
+    every velocity peak sits where an acceleration crosses zero, also sampled: no kinematic peak is
+    missed; the parabola of :func:`_peak` may overshoot at a corner, a conservative error) and, after
+    an axis' velocity reversal, a few samples where Coulomb friction flips.
     :meth:`samples` prepares many starts in one vectorized pass (kinematics only);
     :meth:`violation` adds the torques where a start's kinematic limits hold (where they do not, its
     violation is the kinematic one: positive, a lower bound, all a sign-based search needs), for all

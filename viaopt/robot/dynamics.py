@@ -62,7 +62,7 @@ def _model_pool(model):
 def rnea_urdf(model, qu: np.ndarray, vu: np.ndarray, au: np.ndarray) -> np.ndarray:
     """Pinocchio's RNEA ``M q̈ + c + g`` of N samples in one call, in URDF coordinates.
 
-    ``qu``, ``vu``, ``au`` (N, nv) [rad, rad/s, rad/s²]; returns (N, nv) [N·m].  One
+    ``qu`` (N, nq) [rad], ``vu``, ``au`` (N, nv) [rad/s, rad/s²], float64; returns (N, nv) [N·m].  One
     ``pinocchio.rneaInParallel`` call on one thread (the same RNEA per sample as ``pinocchio.rnea``,
     without a Python call per sample: about half the per-sample cost of a Python loop).
     """
