@@ -268,13 +268,12 @@ class ControllerPlanner:
                 memo[key] = (prof, self._torque_ratio(robot, dq, None, prof, q_a))
             return memo[key]
 
-        def acc_profile(kappa):
-            return base if kappa == 1.0 else ratio_of(("k", kappa), lambda: time_synchronized(rv, ra * kappa, rj, mov))[0]
+        def acc(kappa):
+            return ratio_of(("k", kappa), lambda: time_synchronized(rv, ra * kappa, rj, mov))
 
         memo[("k", 1.0)] = (base, (r1, ax1))
         how, prof, kappa, lam = _adapt(
-            base, acc_profile,
-            lambda kappa: ratio_of(("k", kappa), lambda: time_synchronized(rv, ra * kappa, rj, mov))[1][0] - target,
+            base, lambda kappa: acc(kappa)[0], lambda kappa: acc(kappa)[1][0] - target,
             lambda lam: ratio_of(("l", lam), lambda: base.scaled_in_time(lam))[1][0] - target, ax1)
         ratio, axis = memo[("k", kappa) if how == "acceleration-scale" else ("l", lam)][1]
         return _SegPlan(q_a, dq, prof, None, lead + 1, "torque", how, axis + 1, kappa, lam, ratio)
@@ -336,13 +335,9 @@ class ControllerPlanner:
         if i == 0:  # even the exact stop breaks a limit (an earlier segment still moving): no blend
             return seg_end, None
 
-        def signs(xs):
+        def signs(xs, torques=True):
             smp = c.samples(t_b + np.asarray(xs) * span)
-            return lambda j: c.violation(smp, j) > 0
-
-        def kinematic_signs(xs):
-            smp = c.samples(t_b + np.asarray(xs) * span)
-            return lambda j: smp.kinematic[j] > 0
+            return (lambda j: c.violation(smp, j) > 0) if torques else (lambda j: smp.kinematic[j] > 0)
 
         # 1e-6 of the blend window: far below the optimizer's finite-difference scale
         xtol, levels, bad_end = 1e-6, self._bisection_levels, theta[i]
@@ -352,7 +347,7 @@ class ControllerPlanner:
             # band lies above the kinematic crossing but the plain bisection's path misses it, or the
             # other way round, the two differ: 153 of 160 random chains were identical in a review,
             # one differed by 37 ms.)
-            th = _bisect(kinematic_signs, theta[i], theta[i - 1], xtol, levels)
+            th = _bisect(lambda xs: signs(xs, torques=False), theta[i], theta[i - 1], xtol, levels)
             smp = c.samples(np.array([t_b + th * span]))
             if c.violation(smp, 0) <= 0:
                 return t_b + th * span, None
@@ -499,14 +494,14 @@ class _BlendCheck:
     [rad] with profile ``prof``) started at a trial start u [s], over the window [u, ``t_hi``].  Its
     check value at a sample is ``max(|qd|/vlim, |qdd|/alim, torque ratio/torque_target)/margin``
     (``alim`` None: accelerations not held; ``torque_target`` None: torques not checked), its
-    violation the samples' peak minus 1 (:func:`_peak`).
+    violation the samples' peak minus 1 (:func:`_group_peaks`).
 
     Samples per start: the start itself, every ``t_hi − k·spacing`` inside the window (a grid
     anchored at the window's end, so the samples do not move with the start and their number is
     proportional to the window: the check is continuous in the start), the profiles' phase
     boundaries in the window (where the superposed acceleration peaks: it is linear between them, so
     every velocity peak sits where an acceleration crosses zero, also sampled: no kinematic peak is
-    missed; the parabola of :func:`_peak` may overshoot at a corner, a conservative error) and, after
+    missed; the parabola of :func:`_group_peaks` may overshoot at a corner, a conservative error) and, after
     an axis' velocity reversal, a few samples where Coulomb friction flips.
     :meth:`samples` prepares many starts in one vectorized pass (kinematics only);
     :meth:`violation` adds the torques where a start's kinematic limits hold (where they do not, its
@@ -583,8 +578,7 @@ class _BlendCheck:
         kin = np.full(J, -1.0)
         has = stop > first
         if has.any():
-            kin[has] = _group_peaks(t, m, g, J)[has] - 1.0 if has.all() else np.array(
-                [_peak(t[a:b], m[a:b]) - 1.0 for a, b in zip(first[has], stop[has])])
+            kin[has] = _group_peaks(t, m, g) - 1.0
         return _BlendSamples(t=t, q=q, qd=qd, qdd=qdd, m_kin=m, first=first, stop=stop, kinematic=kin, full={})
 
     def violation(self, smp: _BlendSamples, j: int) -> float:
@@ -604,14 +598,19 @@ class _BlendCheck:
             t = smp.t[idx]
             lengths = smp.stop[open_] - smp.first[open_]
             g = np.repeat(np.arange(open_.size), lengths)
-            peaks = _group_peaks(t, m, g, open_.size) - 1.0
+            peaks = _group_peaks(t, m, g) - 1.0
             smp.full.update(zip(open_.tolist(), peaks.tolist()))
         return smp.full[j]
 
 
-def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray, n_groups: int) -> np.ndarray:
-    """:func:`_peak` of each group of samples, shape (n_groups,): samples sorted by group ``g``
-    (0 … n_groups − 1, each present) and by time ``t`` [s] within it."""
+def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Largest value of each group of samples m(t), refined by the parabola through the group's best
+    sample and its neighbours (never below the best sample): a continuous estimate of the true
+    maximum, so that a root in a blend start moves smoothly instead of jumping with the sample set.
+
+    Samples sorted by group ``g`` and by time ``t`` [s] within it; one value per group present, in
+    the groups' order.  At a corner of m (a phase boundary, a motion reaching its own limit) the
+    parabola can overshoot: a conservative estimate there."""
     first = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
     last = np.r_[first[1:], g.size] - 1
     # the best sample of each group (the first of equal ones)
@@ -624,6 +623,7 @@ def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray, n_groups: int) -> 
     d0, d1 = t[k] - t[k0], t[k2] - t[k]
     ok = has & (d0 > 0) & (d1 > 0)
     with np.errstate(divide="ignore", invalid="ignore"):
+        # divided differences: y = y1 + b (x - t1) + c (x - t1)^2
         s0 = (y1 - m[k0]) / d0
         s1 = (m[k2] - y1) / d1
         c = (s1 - s0) / (d0 + d1)
@@ -632,28 +632,6 @@ def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray, n_groups: int) -> 
         top = y1 + b * x + c * x * x
     ok &= (c < 0) & (-d0 <= x) & (x <= d1)
     return np.where(ok, np.maximum(y1, top), y1)
-
-
-def _peak(t: np.ndarray, m: np.ndarray) -> float:
-    """Largest value of samples m(t), refined by the parabola through the best sample and its
-    neighbours (never below the best sample): a continuous estimate of the true maximum, so that
-    a root in a blend start moves smoothly instead of jumping with the sample set."""
-    k = int(np.argmax(m))
-    best = float(m[k])
-    if 0 < k < m.size - 1:
-        t0, t1, t2 = t[k - 1], t[k], t[k + 1]
-        y0, y1, y2 = m[k - 1], m[k], m[k + 1]
-        d0, d1 = t1 - t0, t2 - t1
-        if d0 > 0 and d1 > 0:
-            # divided differences: y = y1 + b (x - t1) + c (x - t1)^2
-            s0, s1 = (y1 - y0) / d0, (y2 - y1) / d1
-            c = (s1 - s0) / (d0 + d1)
-            b = s0 + c * d0
-            if c < 0:
-                x = -b / (2 * c)
-                if -d0 <= x <= d1:
-                    best = max(best, float(y1 + b * x + c * x * x))
-    return best
 
 
 class _LineRatio:
