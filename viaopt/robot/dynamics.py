@@ -16,12 +16,11 @@ Batched arrays have shape (N, n): N samples of n axes.
 
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass
 
 import numpy as np
 
-from .model import Robot
+from .model import Robot, per_thread
 
 #: Motor-side velocity scale of the smooth Coulomb sign [rad/s] (0.5 rad/s at the motor is
 #: about 0.1 °/s at the joint of a 250:1 axis).
@@ -33,10 +32,6 @@ def _as2d(x, n: int) -> np.ndarray:
     return x.reshape(-1, n) if x.ndim != 2 else x
 
 
-_THREAD_POOLS = threading.local()
-_POOLS_PER_THREAD = 32  # models remembered per thread, like viaopt.robot.model.work_data
-
-
 def _model_pool(model):
     """The calling thread's one-entry ``pinocchio.ModelPool`` for ``model``: the batched RNEA's
     own copy of the model and its work data.
@@ -46,17 +41,7 @@ def _model_pool(model):
     """
     import pinocchio as pin
 
-    cache = getattr(_THREAD_POOLS, "by_model", None)
-    if cache is None:
-        cache = _THREAD_POOLS.by_model = {}
-    hit = cache.get(id(model))
-    if hit is not None and hit[0] is model and hit[1].getModel(0) == model:
-        return hit[1]
-    if hit is None and len(cache) >= _POOLS_PER_THREAD:
-        cache.pop(next(iter(cache)))
-    pool = pin.ModelPool(model, 1)
-    cache[id(model)] = (model, pool)  # the model is kept alive, so its id is not reused meanwhile
-    return pool
+    return per_thread("rnea-pool", model, lambda m: pin.ModelPool(m, 1), lambda pool: pool.getModel(0) == model)
 
 
 def rnea_urdf(model, qu: np.ndarray, vu: np.ndarray, au: np.ndarray) -> np.ndarray:

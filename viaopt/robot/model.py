@@ -227,23 +227,31 @@ _THREAD_DATA = threading.local()
 _DATA_PER_THREAD = 32  # models remembered per thread (calibration builds many robots)
 
 
+def per_thread(kind: str, model, build, valid=None):
+    """The calling thread's object of ``kind`` for ``model``: ``build(model)`` once per thread and
+    model (and again when ``valid(obj)`` says the kept one no longer fits ``model``), at most
+    ``_DATA_PER_THREAD`` models remembered per kind and thread, the oldest forgotten first."""
+    caches = getattr(_THREAD_DATA, "caches", None)
+    if caches is None:
+        caches = _THREAD_DATA.caches = {}
+    cache = caches.setdefault(kind, {})
+    hit = cache.get(id(model))
+    if hit is not None and hit[0] is model and (valid is None or valid(hit[1])):
+        return hit[1]
+    if hit is None and len(cache) >= _DATA_PER_THREAD:
+        cache.pop(next(iter(cache)))
+    obj = build(model)
+    cache[id(model)] = (model, obj)  # the model is kept alive, so its id is not reused meanwhile
+    return obj
+
+
 def work_data(model):
     """The calling thread's ``pinocchio.Data`` for ``model`` (one per thread and model).
 
     Pinocchio's algorithms write into their ``Data``; keeping it per thread instead of inside the
     frozen :class:`Robot` makes a robot safe to share between threads.
     """
-    cache = getattr(_THREAD_DATA, "by_model", None)
-    if cache is None:
-        cache = _THREAD_DATA.by_model = {}
-    hit = cache.get(id(model))
-    if hit is not None and hit[0] is model:
-        return hit[1]
-    if len(cache) >= _DATA_PER_THREAD:
-        cache.pop(next(iter(cache)))
-    data = model.createData()
-    cache[id(model)] = (model, data)  # the model is kept alive, so its id is not reused meanwhile
-    return data
+    return per_thread("data", model, lambda m: m.createData())
 
 
 @dataclass(frozen=True, eq=False)
