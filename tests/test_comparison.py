@@ -226,3 +226,67 @@ def test_comparison_plan_segment_against_reference_adaptation(paper, robot_name)
         assert seg.lam == pytest.approx(lam, rel=1e-9)
         assert seg.ratio == pytest.approx(planner.options.torque_target, abs=1e-9)
     assert adapted >= 2  # T1 and T3 are torque-limited on the KR 210
+
+
+def test_comparison_time_sync_profile_at_against_each_axis_profile():
+    """TimeSyncProfile.at (all axes in one pass) against each axis' own Profile.at, bit for bit: inside,
+    before and after the motion, at the boundaries, with still axes."""
+    from viaopt.planning.profiles import time_synchronized
+
+    rng = np.random.default_rng(5)
+    for trial in range(60):
+        V, A, J = rng.uniform(0.5, 3.0, 6), rng.uniform(1.0, 8.0, 6), rng.uniform(5.0, 50.0, 6)
+        moving = rng.uniform(size=6) > 0.25
+        moving[trial % 6] = True
+        p = time_synchronized(V, A, J, moving)
+        t = np.concatenate([rng.uniform(-0.3, p.duration + 0.3, 200), p.boundaries, [0.0, p.duration]])
+        for ts in (t, t[(t > 0) & (t < p.duration)]):
+            got = p.at(ts)
+            for k in range(4):
+                ref = np.zeros((ts.size, 6))
+                for i, axis in enumerate(p.profiles):
+                    if axis is not None:
+                        ref[:, i] = axis.at(ts)[k]
+                np.testing.assert_array_equal(got[k], ref)
+
+
+@pytest.mark.parametrize("robot_name", ["kr210", "kr210t"])
+def test_comparison_exact_blend_kinematics_against_dense_sampling(paper, robot_name):
+    """The blend check's exact kinematic peak (phase boundaries and acceleration zeros, closed form)
+    against 20 001 samples of the same superposition: never below the dense maximum, and above it by
+    no more than what the dense grid can miss between its samples."""
+    from viaopt.planning import controller as ctl
+    from viaopt.robot import load_robot
+
+    robot = load_robot(robot_name)
+    checks = []
+    init = ctl._BlendCheck.__init__
+
+    def keep(self, *a, **k):
+        init(self, *a, **k)
+        checks.append(self)
+
+    rng = np.random.default_rng(8)
+    traj, _ = paper
+    try:
+        ctl._BlendCheck.__init__ = keep
+        for qa, qb in traj.values():
+            for _ in range(2):
+                via = np.clip(0.5 * (qa + qb) + rng.normal(0.0, 0.4, qa.size), robot.q_min + 1e-6, robot.q_max - 1e-6)
+                ctl.ControllerPlanner().plan(robot, qa, [motion(via, vel=rng.uniform(40, 100), approximate=True),
+                                                          motion(qb)])
+    finally:
+        ctl._BlendCheck.__init__ = init
+    assert len(checks) >= 8
+    for c in checks:
+        lo = min(sg.t0 for sg in c.moving)
+        for u in np.linspace(lo + 0.05, c.t_hi - 0.01, 5):
+            exact = c.kinematic([u])[0]
+            t = np.linspace(u, c.t_hi, 20001)
+            _, qd, qdd = c._kinematics(t, np.full(t.size, u))
+            m = (np.abs(qd) / c.vlim).max()
+            if c.alim is not None:
+                m = max(m, (np.abs(qdd) / c.alim).max())
+            dense = m / c.margin - 1.0
+            assert exact >= dense - 1e-12
+            assert exact - dense <= 2e-5  # what 20 001 samples of a smooth peak can miss

@@ -1,5 +1,8 @@
 """The speed work of issue #12 keeps the optima: ``viaopt paper`` on kr210 against the figures the same
-command gave before it (``tests/data/paper_optima_650de16.json``, commit 650de16)."""
+command gave before it (``tests/data/paper_optima_650de16.json``, commit 650de16), within 0.1 percentage
+point.  T3's optima are not reproducible to 0.1 pp even on that commit (a start perturbed by 1e-9 rad moves
+T3 time by 0.1 pp and T3 energy by up to 0.18 pp), so those two rows are held to 0.1 pp of the range the
+reference gave under such perturbations (stored beside it), not of its one unperturbed value."""
 
 import json
 from pathlib import Path
@@ -30,9 +33,20 @@ def paper_now():
     return run_paper(load_robot("kr210"), OptimizeOptions(workers=2))
 
 
+def _reference_range(data: dict, name: str, objective: str, key: str, value: float) -> tuple[float, float]:
+    """The reference saving [%] as a range: the single value, or where the reference itself moved by more
+    than the tolerance when its start was perturbed at rounding level (T3), the range it gave."""
+    spread = data.get("perturbation_spread", {}).get("rows", {}).get(f"{name}/{objective}", {}).get(key)
+    if spread is None:
+        return value, value
+    values = list(spread.values()) + [value]
+    return min(values), max(values)
+
+
 @pytest.mark.parametrize("name", ["T1", "T2", "T3", "T4"])
 def test_comparison_paper_optima_within_a_tenth_of_a_point_of_the_reference(paper_now, name):
-    ref = json.loads(REFERENCE.read_text())["rows"][name]
+    data = json.loads(REFERENCE.read_text())
+    ref = data["rows"][name]
     row = next(r for r in paper_now["rows"] if r["trajectory"] == name)
     assert row["init"]["travel_time_s"] == pytest.approx(ref["init"]["travel_time_s"], rel=1e-6)
     assert row["init"]["energy_J"] == pytest.approx(ref["init"]["energy_J"], rel=1e-6)
@@ -41,4 +55,5 @@ def test_comparison_paper_optima_within_a_tenth_of_a_point_of_the_reference(pape
         now = _savings(row["init"], row[objective], objective)
         before = _savings(ref["init"], ref[objective], objective)
         for key in now:
-            assert abs(now[key] - before[key]) <= TOLERANCE_PP, (name, objective, key, now[key], before[key])
+            lo, hi = _reference_range(data, name, objective, key, before[key])
+            assert lo - TOLERANCE_PP <= now[key] <= hi + TOLERANCE_PP, (name, objective, key, now[key], lo, hi)

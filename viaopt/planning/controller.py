@@ -23,17 +23,14 @@
   1, then the approximation point itself), from the top down; the crossing between the first that
   fails and the start above it is bisected to 1e-6 of that way (:class:`_BlendCheck`,
   :func:`_bisect`), so a violating band between two checked starts can be missed.  If even the
-  exact stop fails (an earlier segment still moving), the next segment starts there.  The check
-  samples the window on a grid anchored at its end (so the samples do not move with the trial
-  start and their number follows the window's length) plus every phase boundary and every point
-  where an axis' superposed acceleration crosses zero: since the superposed acceleration is
-  piecewise linear, its peaks sit at the boundaries and the velocity peaks at those zeros, so no
-  kinematic peak is missed.  The peak is then refined by a parabola through the worst sample and
-  its neighbours; at a corner (a phase boundary, a motion reaching its own limit) that parabola
-  can overshoot, so the check is conservative and may delay a blend more than a dense check would
-  (a review found 0.155 s on one random T2 chain).  A motion that itself runs at a limit does not
-  count as a violation.  In the
-  blend the jerk may reach the sum of both motions' jerks (``blend_acceleration_limit=False``
+  exact stop fails (an earlier segment still moving), the next segment starts there.  Velocity and
+  acceleration limits are checked exactly (the superposed acceleration is piecewise linear between
+  the profiles' phase boundaries, so its peaks sit at them and the velocity's at them or at the
+  acceleration's zeros, in closed form); torques are sampled on a grid anchored at the window's end
+  (so the samples do not move with the trial start and their number follows the window's length)
+  plus the boundaries, the acceleration zeros and a few samples after a velocity reversal, and their
+  peak is refined by a parabola except at a phase boundary (a kink).  A motion that itself runs at a
+  limit does not count as a violation.  In the blend the jerk may reach the sum of both motions' jerks (``blend_acceleration_limit=False``
   lets the accelerations add up too, holding only the drive's hard limits, motor speed and
   torque).  The travel time is the latest segment end.
 
@@ -160,6 +157,8 @@ class ControllerPlanner:
     #: Bisect the kinematic limits' crossing first and check the torques only at it (False: every
     #: bisection step checks the torques too; the reference of the comparison tests).
     _kinematics_first = True
+    #: Bisection levels per pass of the exact kinematic check (2^L − 1 starts a pass, no torques).
+    _kinematic_levels = 4
 
     def __init__(self, options: ControllerOptions | None = None, **kw):
         self.options = replace(options or ControllerOptions(), **kw)
@@ -322,38 +321,53 @@ class ControllerPlanner:
         # The blend may start at θ (0: earliest, 1: exact stop) when every later start is also
         # admissible: scan down from the exact stop (θ = 1 − 2^-j, j = 10 … 1, then 0) to the first
         # violation, then bisect that crossing.  (The admissible set can have holes; taking its top
-        # component keeps the travel time continuous in the targets.)  The scan's starts are sampled
-        # in one pass, the bisection's next levels likewise; torques only for a pass whose signs need
-        # them, then for all of its kinematically admissible starts at once.
+        # component keeps the travel time continuous in the targets.)
         c = check(nxt.profile)
         span = seg_end - t_b
         theta = np.array([1.0] + [1.0 - 0.5**j for j in range(10, 0, -1)] + [0.0])
-        scan = c.samples(t_b + theta * span)
-        i = next((j for j in range(theta.size) if c.violation(scan, j) > 0), None)
-        if i is None:
-            return t_b, None
-        if i == 0:  # even the exact stop breaks a limit (an earlier segment still moving): no blend
-            return seg_end, None
-
-        def signs(xs, torques=True):
-            smp = c.samples(t_b + np.asarray(xs) * span)
-            return (lambda j: c.violation(smp, j) > 0) if torques else (lambda j: smp.kinematic[j] > 0)
-
         # 1e-6 of the blend window: far below the optimizer's finite-difference scale
-        xtol, levels, bad_end = 1e-6, self._bisection_levels, theta[i]
-        if self._kinematics_first and scan.kinematic[i] > 0:
-            # the kinematic limits' crossing first (no torques); where the torques hold there too,
-            # that is the start, else the bisection goes on above it with torques.  (Where a torque
-            # band lies above the kinematic crossing but the plain bisection's path misses it, or the
-            # other way round, the two differ: 153 of 160 random chains were identical in a review,
-            # one differed by 37 ms.)
-            th = _bisect(lambda xs: signs(xs, torques=False), theta[i], theta[i - 1], xtol, levels)
-            smp = c.samples(np.array([t_b + th * span]))
-            if c.violation(smp, 0) <= 0:
-                return t_b + th * span, None
-            bad_end = th  # kinematically admissible, but its torques break a limit
-        th = _bisect(signs, bad_end, theta[i - 1], xtol, levels)
-        return t_b + th * span, None
+        xtol, levels = 1e-6, self._bisection_levels
+
+        def signs(xs):  # the full check (torques where the kinematics hold)
+            smp = c.samples(t_b + np.asarray(xs) * span)
+            return lambda j: c.violation(smp, j) > 0
+
+        def kinematic_signs(xs):  # the exact kinematic check alone
+            kin = c.kinematic(t_b + np.asarray(xs) * span)
+            return lambda j: kin[j] > 0
+
+        if not self._kinematics_first:  # the reference: every step checks the torques too
+            scan = c.samples(t_b + theta * span)
+            i = next((j for j in range(theta.size) if c.violation(scan, j) > 0), None)
+            if i is None:
+                return t_b, None
+            if i == 0:
+                return seg_end, None
+            return t_b + _bisect(signs, theta[i], theta[i - 1], xtol, levels) * span, None
+
+        # The kinematic limits first, exactly and many starts a pass (cheap: no torques); then one
+        # torque check of the kinematically admissible scan starts and of the kinematic crossing;
+        # only where the torques break a limit there does the full bisection run, above it.
+        kin = c.kinematic(t_b + theta * span)
+        ik = next((j for j in range(theta.size) if kin[j] > 0), None)
+        if ik == 0:  # even the exact stop breaks a limit (an earlier segment still moving): no blend
+            return seg_end, None
+        if ik is None:
+            pts = theta
+        else:
+            th_k = _bisect(kinematic_signs, theta[ik], theta[ik - 1], xtol, self._kinematic_levels)
+            pts = np.append(theta[:ik], th_k)
+        if c.target is None:  # kinematic limits only
+            return (t_b if ik is None else t_b + th_k * span), None
+        smp = c.samples(t_b + pts * span)
+        it = next((j for j in range(pts.size) if c.violation(smp, j) > 0), None)
+        if it is None:
+            return t_b + pts[-1] * span, None
+        if it == 0:
+            return seg_end, None
+        # a scan start above the crossing breaks a torque limit, or the crossing itself does
+        bad, good = (theta[it], theta[it - 1]) if ik is None or it < ik else (th_k, theta[ik - 1])
+        return t_b + _bisect(signs, bad, good, xtol, levels) * span, None
 
     # ------------------------------------------------------------------ sequence
     def plan(self, robot: Robot, start, motions: Sequence[Motion]) -> PlanResult:
@@ -473,16 +487,17 @@ def _admissible_root(f, bad: float, good: float, xtol: float) -> float:
 
 @dataclass
 class _BlendSamples:
-    """Samples of a blend for trial starts (see :class:`_BlendCheck`): sorted by start, then time."""
+    """Torque samples of a blend for trial starts (see :class:`_BlendCheck`): sorted by start, then
+    time; only starts whose kinematic limits hold have samples."""
 
     t: np.ndarray
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
-    m_kin: np.ndarray  # kinematic check value per sample (N,)
+    corner: np.ndarray  # True at a phase boundary (a kink of the torques: no parabola there) (N,)
     first: np.ndarray  # first sample index of each start (J,)
     stop: np.ndarray  # one past its last (J,)
-    kinematic: np.ndarray  # kinematic violation per start (J,); −1 for an empty window
+    kinematic: np.ndarray  # exact kinematic violation per start (J,); −1 for an empty window
     full: dict  # start index → full violation (torques included), filled on the first demand
 
 
@@ -491,22 +506,23 @@ class _BlendCheck:
 
     The superposition is ``q0 + Σ s_k Δq_k`` of the segments ``moving`` (those still moving at the
     earliest start; the ones already over are folded into ``q0`` [rad]) and the next segment (``dq``
-    [rad] with profile ``prof``) started at a trial start u [s], over the window [u, ``t_hi``].  Its
-    check value at a sample is ``max(|qd|/vlim, |qdd|/alim, torque ratio/torque_target)/margin``
-    (``alim`` None: accelerations not held; ``torque_target`` None: torques not checked), its
-    violation the samples' peak minus 1 (:func:`_group_peaks`).
+    [rad] with profile ``prof``) started at a trial start u [s], over the window [u, ``t_hi``].
 
-    Samples per start: the start itself, every ``t_hi − k·spacing`` inside the window (a grid
-    anchored at the window's end, so the samples do not move with the start and their number is
-    proportional to the window: the check is continuous in the start), the profiles' phase
-    boundaries in the window (where the superposed acceleration peaks: it is linear between them, so
-    every velocity peak sits where an acceleration crosses zero, also sampled: no kinematic peak is
-    missed; the parabola of :func:`_group_peaks` may overshoot at a corner, a conservative error) and, after
-    an axis' velocity reversal, a few samples where Coulomb friction flips.
-    :meth:`samples` prepares many starts in one vectorized pass (kinematics only);
-    :meth:`violation` adds the torques where a start's kinematic limits hold (where they do not, its
-    violation is the kinematic one: positive, a lower bound, all a sign-based search needs), for all
-    such starts of a pass in one batch.
+    Kinematic limits (:meth:`kinematic`), exact: between the profiles' phase boundaries every
+    profile has constant jerk, so the superposed acceleration is linear there and peaks at the
+    boundaries, and the superposed velocity is quadratic and peaks at a boundary or where the
+    acceleration crosses zero (``v0 + a0 τ / 2`` with τ the zero's offset, closed form).  The check
+    value is ``max(|qd|/vlim, |qdd|/alim) / margin`` (``alim`` None: accelerations not held), the
+    kinematic violation its maximum over the window minus 1.
+
+    Torques (``torque_target`` None: not checked), sampled (:meth:`samples`): per start the start
+    itself, every ``t_hi − k·spacing`` inside the window (a grid anchored at the window's end, so the
+    samples do not move with the start and their number is proportional to the window: continuous in
+    the start), the phase boundaries, the acceleration zeros (velocity peaks) and, after an axis'
+    velocity reversal, a few samples where Coulomb friction flips.  The torque ratio over
+    ``torque_target`` is refined by the parabola through its worst sample and its neighbours
+    (:func:`_group_peaks`; at a corner it may overshoot, a conservative error).  The full violation
+    of a start is the larger of the kinematic one and the torque peak minus 1.
     """
 
     def __init__(self, robot: Robot, q0: np.ndarray, moving: list[Segment], dq: np.ndarray, prof, t_hi: float,
@@ -516,39 +532,72 @@ class _BlendCheck:
         self.vlim, self.alim, self.margin, self.target = vlim, alim, margin, torque_target
         self.temperature_C, self.spacing = temperature_C, spacing
         self.ev = np.concatenate([sg.t0 + sg.profile.boundaries for sg in moving])
+        self.ev_next = np.asarray(prof.boundaries)[1:]  # its own start is u itself
 
-    def _kinematics(self, t: np.ndarray, u: np.ndarray):
-        """q, qd, qdd (N, n) of the blend at times t (N,) [s], the next segment started at u (N,) [s]."""
-        q = np.broadcast_to(self.q0, (t.size, self.q0.size)).copy()
-        qd = np.zeros_like(q)
-        qdd = np.zeros_like(q)
+    def _kinematics(self, t: np.ndarray, u: np.ndarray, position: bool = True):
+        """q, qd, qdd (N, n) of the blend at times t (N,) [s], the next segment started at u (N,) [s]
+        (q None unless ``position``)."""
+        n = self.q0.size
+        q = np.broadcast_to(self.q0, (t.size, n)).copy() if position else None
+        qd = np.zeros((t.size, n))
+        qdd = np.zeros((t.size, n))
         for dq, pr, local in [(sg.dq, sg.profile, t - sg.t0) for sg in self.moving] + [(self.dq, self.prof, t - u)]:
             sp, sv, sa, _ = pr.at(local)
-            if sp.ndim == 1:
+            if sv.ndim == 1:
                 sp, sv, sa = sp[:, None], sv[:, None], sa[:, None]
-            q += sp * dq
+            if position:
+                q += sp * dq
             qd += sv * dq
             qdd += sa * dq
         return q, qd, qdd
 
+    def kinematic(self, starts) -> np.ndarray:
+        """Exact kinematic violation (J,) for trial starts (J,) [s] (−1 for an empty window)."""
+        u = np.atleast_1d(np.asarray(starts, dtype=float))
+        J, t_hi = u.size, self.t_hi
+        # the window's corners: its ends and every phase boundary (clipped into it: repeats are harmless)
+        T = np.concatenate([u[:, None], np.broadcast_to(self.ev, (J, self.ev.size)),
+                            u[:, None] + self.ev_next[None, :], np.full((J, 1), t_hi)], axis=1)
+        np.clip(T, u[:, None], t_hi, out=T)
+        T.sort(axis=1)
+        K = T.shape[1]
+        _, qd, qdd = self._kinematics(T.ravel(), np.repeat(u, K), position=False)
+        n = qd.shape[1]
+        qd, qdd = qd.reshape(J, K, n), qdd.reshape(J, K, n)
+        a0, a1 = qdd[:, :-1], qdd[:, 1:]
+        cross = a0 * a1 < 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tau = (T[:, 1:] - T[:, :-1])[:, :, None] * a0 / (a0 - a1)
+        v_in = np.where(cross, np.abs(qd[:, :-1] + 0.5 * a0 * tau), 0.0)
+        m = np.maximum((np.abs(qd) / self.vlim).max(axis=(1, 2)), (v_in / self.vlim).max(axis=(1, 2)))
+        if self.alim is not None:
+            m = np.maximum(m, (np.abs(qdd) / self.alim).max(axis=(1, 2)))
+        return np.where(u < t_hi, m / self.margin - 1.0, -1.0)
+
     def samples(self, starts) -> _BlendSamples:
-        """Sample the blend for trial starts (J,) [s] and check its kinematic limits."""
+        """The exact kinematic check for trial starts (J,) [s], and the torque samples of those whose
+        kinematic limits hold (none without a torque target)."""
         u = np.atleast_1d(np.asarray(starts, dtype=float))
         J, t_hi, ev = u.size, self.t_hi, self.ev
-        n_grid = np.maximum(np.floor((t_hi - u) / self.spacing * (1.0 - 1e-12)).astype(int) + 1, 0)
+        kin = self.kinematic(u)
+        sampled = (kin <= 0.0) & (u < t_hi) if self.target is not None else np.zeros(J, bool)
+        n_grid = np.where(sampled, np.floor((t_hi - u) / self.spacing * (1.0 - 1e-12)).astype(int) + 1, 0)
+        n_grid = np.maximum(n_grid, 0)
         grid = t_hi - self.spacing * np.arange(max(int(n_grid.max()), 0))
         ev_next = u[:, None] + self.prof.boundaries[None, :]
-        live = (u < t_hi)[:, None]
+        live = sampled[:, None]
         parts = [  # (times (J, k), mask)
             (u[:, None], live),
             (np.broadcast_to(grid, (J, grid.size)), np.arange(grid.size)[None, :] < n_grid[:, None]),
-            (np.broadcast_to(ev, (J, ev.size)), (ev[None, :] > u[:, None]) & (ev[None, :] < t_hi)),
-            (ev_next, (ev_next > u[:, None]) & (ev_next < t_hi))]
+            (np.broadcast_to(ev, (J, ev.size)), live & (ev[None, :] > u[:, None]) & (ev[None, :] < t_hi)),
+            (ev_next, live & (ev_next > u[:, None]) & (ev_next < t_hi))]
         col = np.arange(J)[:, None]
         t = np.concatenate([pt[mk] for pt, mk in parts])
         g = np.concatenate([np.broadcast_to(col, pt.shape)[mk] for pt, mk in parts])
+        # phase boundaries (the start is the next profile's first) are corners of the torque curve
+        corner = np.concatenate([np.full(int(mk.sum()), k != 1) for k, (_, mk) in enumerate(parts)])
         order = np.lexsort((t, g))
-        t, g = t[order], g[order]
+        t, g, corner = t[order], g[order], corner[order]
         q, qd, qdd = self._kinematics(t, u[g])
         # extra samples: where an axis' acceleration crosses zero (its velocity peaks: linear
         # between these samples, so exact) and just after a velocity reversal (Coulomb flips)
@@ -568,49 +617,42 @@ class _BlendCheck:
             qe, qde, qdde = self._kinematics(te, u[ge])
             order = np.lexsort((np.concatenate([t, te]), np.concatenate([g, ge])))
             t, g = np.concatenate([t, te])[order], np.concatenate([g, ge])[order]
+            corner = np.concatenate([corner, np.zeros(te.size, bool)])[order]
             q, qd, qdd = (np.concatenate([x, y])[order] for x, y in ((q, qe), (qd, qde), (qdd, qdde)))
-        m = (np.abs(qd) / self.vlim).max(axis=1)
-        if self.alim is not None:
-            m = np.maximum(m, (np.abs(qdd) / self.alim).max(axis=1))
-        m = m / self.margin
         first = np.searchsorted(g, np.arange(J), side="left")
         stop = np.searchsorted(g, np.arange(J), side="right")
-        kin = np.full(J, -1.0)
-        has = stop > first
-        if has.any():
-            kin[has] = _group_peaks(t, m, g) - 1.0
-        return _BlendSamples(t=t, q=q, qd=qd, qdd=qdd, m_kin=m, first=first, stop=stop, kinematic=kin, full={})
+        return _BlendSamples(t=t, q=q, qd=qd, qdd=qdd, corner=corner, first=first, stop=stop, kinematic=kin,
+                             full={})
 
     def violation(self, smp: _BlendSamples, j: int) -> float:
         """The violation of trial start j of ``smp``: with the torques where its kinematics hold.
 
-        The first call that needs torques computes them for every start of ``smp`` whose kinematic
-        limits hold, in one batch (one RNEA call), and keeps them."""
+        The first call that needs torques computes them for every sampled start of ``smp`` in one
+        batch (one RNEA call), and keeps them."""
         v = float(smp.kinematic[j])
         if v > 0 or self.target is None or smp.stop[j] == smp.first[j]:
             return v
         if j not in smp.full:
-            open_ = np.flatnonzero((smp.kinematic <= 0) & (smp.stop > smp.first))
+            open_ = np.flatnonzero(smp.stop > smp.first)
             idx = np.concatenate([np.arange(smp.first[i], smp.stop[i]) for i in open_])
             st = dyn.motor_state(self.robot, smp.q[idx], smp.qd[idx], smp.qdd[idx], self.temperature_C)
             tr = dyn.torque_ratio(self.robot, st.tau, st.gear).max(axis=1) / self.target
-            m = np.maximum(smp.m_kin[idx], tr)
-            t = smp.t[idx]
             lengths = smp.stop[open_] - smp.first[open_]
             g = np.repeat(np.arange(open_.size), lengths)
-            peaks = _group_peaks(t, m, g) - 1.0
+            peaks = np.maximum(_group_peaks(smp.t[idx], tr, g, smp.corner[idx]) - 1.0, smp.kinematic[open_])
             smp.full.update(zip(open_.tolist(), peaks.tolist()))
         return smp.full[j]
 
 
-def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray) -> np.ndarray:
+def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray, corner: np.ndarray | None = None) -> np.ndarray:
     """Largest value of each group of samples m(t), refined by the parabola through the group's best
     sample and its neighbours (never below the best sample): a continuous estimate of the true
     maximum, so that a root in a blend start moves smoothly instead of jumping with the sample set.
 
     Samples sorted by group ``g`` and by time ``t`` [s] within it; one value per group present, in
-    the groups' order.  At a corner of m (a phase boundary, a motion reaching its own limit) the
-    parabola can overshoot: a conservative estimate there."""
+    the groups' order.  Where the best sample is a ``corner`` (N,) bool (a kink of m, such as a phase
+    boundary, where a parabola through both sides overshoots) it is taken as it is; elsewhere m is
+    smooth between its neighbours (every corner is a sample)."""
     first = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
     last = np.r_[first[1:], g.size] - 1
     # the best sample of each group (the first of equal ones)
@@ -631,6 +673,8 @@ def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray) -> np.ndarray:
         x = -b / (2 * c)
         top = y1 + b * x + c * x * x
     ok &= (c < 0) & (-d0 <= x) & (x <= d1)
+    if corner is not None:
+        ok &= ~corner[k]
     return np.where(ok, np.maximum(y1, top), y1)
 
 

@@ -240,14 +240,52 @@ class TimeSyncProfile:
         """Union of every axis' phase boundaries [s]."""
         return np.unique(np.concatenate([p.boundaries for p in self.profiles if p is not None]))
 
+    def _stacked(self):
+        """The moving axes' :meth:`Profile._packed` tables stacked (cached): ``(axes (m,), T (m, 1),
+        inner (m, 6), table (6, m·7), distance (m, 1))``, the table's column ``7 i + k`` phase k of
+        moving axis i."""
+        st = self.__dict__.get("_stk")
+        if st is None:
+            axes = np.array([i for i, p in enumerate(self.profiles) if p is not None], dtype=np.intp)
+            packed = [self.profiles[i]._packed() for i in axes]
+            T = np.array([[pk[0]] for pk in packed])
+            inner = np.stack([pk[1] for pk in packed])
+            table = np.concatenate([pk[2] for pk in packed], axis=1)
+            dist = np.array([[self.profiles[i].distance] for i in axes])
+            st = (axes, T, inner, table, dist)
+            object.__setattr__(self, "_stk", st)
+        return st
+
     def at(self, t):
+        """Per-axis position, velocity, acceleration, jerk at times t (N,) [s], each (N, n): every
+        axis as :meth:`Profile.at` (the same arithmetic, the axes in one pass); 0 for still axes."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         n = len(self.profiles)
+        axes, T, inner, table, dist = self._stacked()
+        m = axes.size
         out = [np.zeros((t.size, n)) for _ in range(4)]
-        for i, p in enumerate(self.profiles):
-            if p is not None:
-                for k, arr in enumerate(p.at(t)):
-                    out[k][:, i] = arr
+        if m == 0:
+            return tuple(out)
+        tt = np.broadcast_to(t[None, :], (m, t.size))  # axis-major (m, N)
+        tc = np.minimum(np.maximum(tt, 0.0), T)
+        k = np.empty((m, t.size), dtype=np.intp)
+        for i in range(m):
+            k[i] = np.searchsorted(inner[i], tc[i], side="right") + 7 * i  # column of the phase
+        t0, jj, ak, vk, pk, hak = np.take(table, k, axis=1)  # each (m, N)
+        tau = tc - t0
+        jt = jj * tau
+        aa = ak + jt
+        vv = vk + tau * (ak + 0.5 * jt)
+        pp = pk + tau * (vk + tau * (hak + jt / 6.0))
+        outside = ~((tt > 0.0) & (tt < T))
+        if outside.any():
+            pp = np.where(outside, 0.0, pp)
+            pp = np.where(tt >= T, dist, pp)
+            vv = np.where(outside, 0.0, vv)
+            aa = np.where(outside, 0.0, aa)
+            jj = np.where(outside, 0.0, jj)
+        for o, v in zip(out, (pp, vv, aa, jj)):
+            o[:, axes] = v.T
         return tuple(out)
 
     def time_at_position(self, p: float) -> float:
