@@ -93,26 +93,27 @@ def _blend_chains(robot, paper):
     return chains
 
 
-def test_comparison_blend_search_against_bisection_of_full_checks(kr210, paper):
-    """The blend search's strategy (the kinematic crossing bisected first, torques checked at it;
-    three bisection levels per vectorized pass) against a plain bisection of the same check (torques
-    at every step, one start per check), on 20 blends of T1–T4: the same start, or one within the
-    bisection's tolerance where the torques bind above the kinematic crossing.  (Not against the
-    search before issue #12, whose window sampling differed: the paper's optima guard that.)"""
+def test_comparison_blend_search_against_bisection_of_full_checks(kr210, paper, monkeypatch):
+    """The blend search's strategy (the exact kinematic crossing refined first, torques checked at it
+    and at the scan's starts above it; bisection passes with probes around an estimate of the
+    crossing) against a plain bisection of the same check (torques at every step, one start per
+    check), on 20 blends of T1–T4: the same crossing, to the tolerance both stop at (1e-6 of the
+    blend's range, < 2 µs here).  (Not against the search before issue #12, whose window sampling
+    differed: the paper's optima guard that.)"""
     from viaopt.planning import ControllerPlanner
+    from viaopt.planning import controller as ctl
 
+    refined = []
+    refine = ctl._refine
+    monkeypatch.setattr(ctl, "_refine", lambda *a, **k: refined.append(1) or refine(*a, **k))
     fast, reference = ControllerPlanner(), ControllerPlanner()
     reference._bisection_levels = 1
     reference._kinematics_first = False
-    same = 0
     for start, motions in _blend_chains(kr210, paper):
         a, b = fast.plan(kr210, start, motions), reference.plan(kr210, start, motions)
-        # where the torques bind above the kinematic crossing the bisection restarts from it, so the
-        # two agree to the bisection's tolerance (1e-6 of the blend's range, < 2 µs here), else exactly
         assert a.duration == pytest.approx(b.duration, abs=2e-6)
         assert a.motions[0].blend_overlap_s == pytest.approx(b.motions[0].blend_overlap_s, abs=2e-6)
-        same += a.duration == b.duration
-    assert same >= 15  # most of them exactly
+    assert len(refined) >= 15  # most of the 20 blends have a crossing to refine
 
 
 def _segment_limits(robot, qa, qb):

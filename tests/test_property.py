@@ -162,3 +162,34 @@ def test_property_time_sync_velocity_gives_the_duration(V, A, J, stretch):
     assert double_s_duration(1.0, v, A, J) == pytest.approx(T, rel=1e-14)
     ref = brentq(lambda x: double_s_duration(1.0, x, A, J) - T, 1.0 / T, V, xtol=1e-14, rtol=1e-13)
     assert v == pytest.approx(ref, rel=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(0.01, 0.99), st.sampled_from(["linear", "tangent", "plateau", "kink"]), st.booleans(),
+       st.integers(1, 4), st.floats(0.1, 10.0))
+def test_property_refine_ends_on_the_admissible_side_within_tolerance(x0, shape, upward, levels, slope):
+    """The blend search's root refinement (bisection passes with probes): on a single crossing at x0 of
+    any shape (linear, tangential, flat on the admissible side, kinked), the returned point holds and
+    lies within xtol of x0, whichever way the bracket points."""
+    from viaopt.planning.controller import _refine
+
+    def f(x):
+        d = np.asarray(x, float) - x0  # violating below x0
+        if shape == "linear":
+            v = -slope * d
+        elif shape == "tangent":
+            v = -slope * d * np.abs(d)
+        elif shape == "plateau":
+            v = np.where(d < 0, -slope * d, -1e-9)
+        else:
+            v = np.where(d < 0, -slope * d, -0.01 * slope * d)
+        return v
+
+    xtol = 1e-6
+    # a bracket pointing either way: the downward one sees f mirrored (x → 1 − x)
+    bad, good = (0.0, 1.0) if upward else (1.0, 0.0)
+    g = f if upward else (lambda x: f(1.0 - np.asarray(x, float)))
+    r = _refine(g, bad, good, float(g([bad])[0]), float(g([good])[0]), xtol, levels)
+    x = r if upward else 1.0 - r
+    assert g([r])[0] <= 0.0
+    assert x0 - 1e-12 <= x <= x0 + xtol + 1e-12

@@ -31,7 +31,9 @@ piecewise-smooth travel time bends.
 from __future__ import annotations
 
 import math
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
@@ -144,7 +146,11 @@ class OptimizeOptions:
         that differ by > 0.02 (rad, or share of an override) in some parameter (its quasi-Newton
         model degrades on the kinked travel time; 0 disables).
     workers : int
-        Processes for the local starts (forked; 1 = in this process).  Results do not depend on it.
+        Worker processes that evaluate the candidates (forked; 1 = all in this process).  With more,
+        the local starts (and the restarts) run side by side in threads of this process and every
+        evaluation goes to the workers (the finite-difference points of a gradient, the screen and the
+        final neighbourhood check in batches), so the cores stay busy while any start has work.
+        Results, evaluation counts included, do not depend on it.
     dt_opt : float
         Sample spacing during the optimization [s]; the result is re-evaluated at ``dt_final``.
     dt_final : float
@@ -265,6 +271,8 @@ class MotionProblem:
         self.K = int(options.n_vias)
         self.nfev = 0
         self._cache: dict = {}
+        self._pool = None  # worker processes that evaluate candidates (set by _candidate_pool)
+        self._lock = threading.Lock()  # for nfev: the local starts may run in threads
         self.initial = self.evaluate_motions([original], dt=options.dt_final)
         self.t_thr = float(options.t_thr if options.t_thr is not None else self.initial[0])
         self.initial_opt_dt = self.evaluate_motions([original], dt=options.dt_opt)
@@ -328,8 +336,15 @@ class MotionProblem:
         c = self._cache.get(key)
         if c is not None:
             return c
+        c = self._pool.apply(_worker_candidate, ((p, dt),)) if self._pool is not None else self._evaluate(p, dt)
+        with self._lock:
+            self.nfev += 1
+        self._store(key, c)
+        return c
+
+    def _evaluate(self, p: np.ndarray, dt: float) -> Candidate:
+        """The candidate at p, sampled at dt [s] (no cache)."""
         via, v, a = self.unpack(p)
-        self.nfev += 1
         try:
             t, e, _, _ = self.evaluate_motions(self.motions_for(via, v, a), dt)
             ok, why = True, ""
@@ -339,12 +354,38 @@ class MotionProblem:
         inert = float(np.mean([self.inertia_value(q) for q in via])) if self.spec.solver is Objective.INERTIA \
             else float("nan")
         tube = float(self.tube_distance(via).max()) if (self.spec.uses_tube or self.opt.use_tube) else 0.0
-        c = Candidate(via_rad=via.copy(), v_percent=v, a_percent=a, travel_time_s=t, energy_J=e,
-                      cycle_energy_J=cyc, inertia=inert, tube_distance_m=tube, feasible=ok, violation=why)
+        return Candidate(via_rad=via.copy(), v_percent=v, a_percent=a, travel_time_s=t, energy_J=e,
+                         cycle_energy_J=cyc, inertia=inert, tube_distance_m=tube, feasible=ok, violation=why)
+
+    def candidates(self, ps: Sequence[np.ndarray], dt: float | None = None) -> list[Candidate]:
+        """:meth:`candidate` at many parameter vectors: the ones not evaluated yet in one batch, on the
+        worker processes when there are (the same candidates as one by one, in the given order)."""
+        dt = self.opt.dt_opt if dt is None else dt
+        ps = [np.asarray(p, dtype=float) for p in ps]
+        found: dict = {}
+        todo = []
+        for p in ps:
+            key = (dt, p.tobytes())
+            if key not in found:
+                c = self._cache.get(key)
+                found[key] = c
+                if c is None:
+                    todo.append(p)
+        if self._pool is not None and len(todo) > 1:
+            for p, c in zip(todo, self._pool.map(_worker_candidate, [(p, dt) for p in todo], chunksize=1)):
+                with self._lock:
+                    self.nfev += 1
+                self._store((dt, p.tobytes()), c)
+                found[(dt, p.tobytes())] = c
+        else:
+            for p in todo:
+                found[(dt, p.tobytes())] = self.candidate(p, dt)
+        return [found[(dt, p.tobytes())] for p in ps]
+
+    def _store(self, key, c: Candidate) -> None:
         if len(self._cache) > 20000:
             self._cache.clear()
         self._cache[key] = c
-        return c
 
     # ------------------------------------------------------------- problem pieces
     def bounds(self) -> list[tuple[float, float]]:
@@ -383,6 +424,7 @@ class MotionProblem:
                                                 list(rng.uniform(0.8, 1.0, size=2)) if energy else []]))
                      for _ in range(n_more)]
             return cands
+        self.candidates(cands)
         scored = sorted(((self.screen_value(c), i) for i, c in enumerate(cands)), key=lambda x: x[0])
         mid = out[0] if out else None
         for _, i in scored:
@@ -467,7 +509,7 @@ class MotionProblem:
         out = [(self.objective_value(c), k[1]) for k, c in list(self._cache.items())
                if k[0] == dt and k not in exclude and c.feasible
                and self.meets_constraints(c, np.frombuffer(k[1], dtype=float))[0]]
-        out.sort(key=lambda v: v[0])
+        out.sort()  # by value, then by the parameters' bytes: independent of the order of evaluation
         return out
 
     def meets_constraints(self, c: Candidate, p: np.ndarray, tol: float = 1e-6) -> tuple[bool, str]:
@@ -485,44 +527,42 @@ _WORKER_PROBLEM: "MotionProblem | None" = None
 
 
 def _run_start(problem: "MotionProblem", p0: np.ndarray, maxiter: int):
-    """One SLSQP run: (x, iterations, message, the 30 best points it visited that meet every constraint, as
-    (cache key, Candidate) pairs, so a parent process can merge them without re-evaluating)."""
-    before = set(problem._cache)
+    """One SLSQP run: (x, iterations, message)."""
     r = _slsqp(problem, p0, maxiter)
-    new = problem.admissible_visited(exclude=before)
-    pts = [((problem.opt.dt_opt, b), problem._cache[(problem.opt.dt_opt, b)]) for _, b in new[:30]]
-    xk = (problem.opt.dt_opt, np.asarray(r.x, float).tobytes())
-    if xk in problem._cache:
-        pts.append((xk, problem._cache[xk]))
-    return np.asarray(r.x, float), int(getattr(r, "nit", 0)), str(r.message), pts
+    return np.asarray(r.x, float), int(getattr(r, "nit", 0)), str(r.message)
 
 
-def _worker_start(args):
-    p0, maxiter = args
-    n0 = _WORKER_PROBLEM.nfev
-    out = _run_start(_WORKER_PROBLEM, p0, maxiter)
-    return out + (_WORKER_PROBLEM.nfev - n0,)
+def _worker_candidate(args):
+    p, dt = args
+    return _WORKER_PROBLEM._evaluate(p, dt)
 
 
-def _parallel_starts(prob: "MotionProblem", starts, maxiter: int, workers: int, progress, label: str):
-    """Run the local starts in forked worker processes (deterministic: each start is independent)."""
+@contextmanager
+def _candidate_pool(prob: "MotionProblem", workers: int):
+    """Forked worker processes that evaluate the problem's candidates (:meth:`MotionProblem.candidates`)
+    while this one drives the solver; none for ``workers`` ≤ 1 or without fork.  Deterministic: a
+    candidate is a function of its parameters alone."""
     import multiprocessing as mp
 
     global _WORKER_PROBLEM
-    _WORKER_PROBLEM = prob
+    if workers <= 1:
+        yield None
+        return
     try:
         ctx = mp.get_context("fork")
-    except ValueError:  # no fork on this platform: run serially
-        return [_run_start(prob, p0, maxiter) for p0 in starts]
-    outs = []
-    with ctx.Pool(workers) as pool:
-        for k, out in enumerate(pool.imap(_worker_start, [(p0, maxiter) for p0 in starts])):
-            if progress:
-                progress(f"{label} {k + 1}/{len(starts)}", k + 1, len(starts))
-            prob.nfev += out[4]
-            outs.append(out[:4])
-    _WORKER_PROBLEM = None
-    return outs
+    except ValueError:  # no fork on this platform: evaluate here
+        yield None
+        return
+    _WORKER_PROBLEM = prob
+    try:
+        with ctx.Pool(workers) as pool:
+            prob._pool = pool
+            try:
+                yield pool
+            finally:
+                prob._pool = None
+    finally:
+        _WORKER_PROBLEM = None
 
 
 def _slsqp(problem: MotionProblem, p0: np.ndarray, maxiter: int):
@@ -532,28 +572,32 @@ def _slsqp(problem: MotionProblem, p0: np.ndarray, maxiter: int):
     def f(p):
         return problem.objective_value(problem.candidate(p))
 
-    def fgrad(p):
-        f0 = f(p)
-        g = np.empty(n)
+    def perturbed(p):
+        """The forward-difference points of p (backward at an upper bound) and their steps."""
         b = np.array(problem.bounds())
+        hs = np.where(p + steps <= b[:, 1], steps, -steps)
+        qs = []
         for i in range(n):
-            h = steps[i] if p[i] + steps[i] <= b[i, 1] else -steps[i]
             q = p.copy()
-            q[i] += h
-            g[i] = (f(q) - f0) / h
-        return g
+            q[i] += hs[i]
+            qs.append(q)
+        return qs, hs
+
+    def fgrad(p):
+        qs, hs = perturbed(p)
+        cs = problem.candidates([p] + qs)  # one batch: on the worker processes where there are
+        f0 = problem.objective_value(cs[0])
+        return np.array([(problem.objective_value(c) - f0) / h for c, h in zip(cs[1:], hs)])
 
     def cons(p):
         return problem.constraints_value(problem.candidate(p), p)
 
     def cons_jac(p):
+        qs, hs = perturbed(p)
+        problem.candidates([p] + qs)
         c0 = cons(p)
         J = np.empty((c0.size, n))
-        b = np.array(problem.bounds())
-        for i in range(n):
-            h = steps[i] if p[i] + steps[i] <= b[i, 1] else -steps[i]
-            q = p.copy()
-            q[i] += h
+        for i, (q, h) in enumerate(zip(qs, hs)):
             J[:, i] = (cons(q) - c0) / h
         return J
 
@@ -656,17 +700,20 @@ def robust_candidate(prob: MotionProblem, p: np.ndarray, opt: OptimizeOptions) -
     nj = prob.K * prob.n
     steps = [math.radians(opt.quantum_deg)] * nj + [opt.quantum_percent / 100.0] * (pq.size - nj)
     b = np.array(prob.bounds())
+    neighbours = []
     for i, h in enumerate(steps):
         for sgn in (1.0, -1.0):
             q = pq.copy()
             q[i] = min(max(q[i] + sgn * h, b[i, 0]), b[i, 1])
-            cn = prob.candidate(q, dt=opt.dt_final)
-            okn, whyn = prob.meets_constraints(cn, q)
-            if not okn:
-                return None, f"a neighbour one quantum away is not admissible ({whyn})"
-            if key(cn) > base * (1 + opt.robust_tolerance) + 1e-12:
-                return None, (f"a neighbour one quantum away is worse by {100 * (key(cn) / base - 1):.2f} % "
-                              "(the optimum sits on a discontinuity of the planner)")
+            neighbours.append(q)
+    # evaluated in one batch (on the worker processes where there are), then checked in order
+    for q, cn in zip(neighbours, prob.candidates(neighbours, dt=opt.dt_final)):
+        okn, whyn = prob.meets_constraints(cn, q)
+        if not okn:
+            return None, f"a neighbour one quantum away is not admissible ({whyn})"
+        if key(cn) > base * (1 + opt.robust_tolerance) + 1e-12:
+            return None, (f"a neighbour one quantum away is worse by {100 * (key(cn) / base - 1):.2f} % "
+                          "(the optimum sits on a discontinuity of the planner)")
     return c, ""
 
 
@@ -724,7 +771,6 @@ def _optimize_k(robot: Robot, q_a, original: Motion, opt: OptimizeOptions, plann
     """The optimization with exactly ``opt.n_vias`` via-points (``extra_starts`` are run too)."""
     t_start = time.perf_counter()
     spec = objective_spec(opt.objective)
-    objective = spec.objective.value
     prob = MotionProblem(robot, q_a, original, replace(opt, objective=spec.solver.value), planner)
     t_init, e_init = prob.initial[0], prob.initial[1]
     initial = Candidate(via_rad=np.empty((0, robot.dof)), v_percent=100.0, a_percent=100.0, travel_time_s=t_init,
@@ -732,10 +778,19 @@ def _optimize_k(robot: Robot, q_a, original: Motion, opt: OptimizeOptions, plann
                         inertia=prob._inertia0() if spec.solver is Objective.INERTIA else float("nan"),
                         tube_distance_m=0.0, feasible=True)  # the §5.2 reference: M at the straight line's middle
 
+    with _candidate_pool(prob, int(opt.workers)):
+        return _solve(prob, spec, initial, opt, progress, extra_starts, t_start)
+
+
+def _solve(prob: MotionProblem, spec: ObjectiveSpec, initial: Candidate, opt: OptimizeOptions, progress,
+           extra_starts: Sequence[np.ndarray], t_start: float) -> OptimizeResult:
+    """The starts, restarts and final choice of :func:`_optimize_k` (its candidates evaluated on the
+    problem's worker processes, where there are)."""
+    objective = spec.objective.value
     starts = prob.starts() + [prob._clip(np.asarray(p, float)) for p in extra_starts]
     if opt.global_search:
         gs = prob.global_starts()
-        vals = [prob.objective_value(prob.candidate(p)) for p in gs]
+        vals = [prob.objective_value(c) for c in prob.candidates(gs)]
         order = np.argsort(vals)[:3]
         starts += [gs[i] for i in order]
     runs = []
@@ -743,19 +798,25 @@ def _optimize_k(robot: Robot, q_a, original: Motion, opt: OptimizeOptions, plann
 
     def run_all(points, label, tag):
         nonlocal nit
-        workers = max(1, min(int(opt.workers), len(points)))
-        if workers > 1:
-            outs = _parallel_starts(prob, points, opt.maxiter, workers, progress, label)
+        outs = []
+        if prob._pool is not None and len(points) > 1:
+            # one thread per start, every evaluation on the worker processes: the cores stay busy as long
+            # as any start has work (each start's result depends on its own evaluations alone)
+            from concurrent.futures import ThreadPoolExecutor
+
+            with ThreadPoolExecutor(len(points)) as ex:
+                futs = [ex.submit(_run_start, prob, p0, opt.maxiter) for p0 in points]
+                for k, fut in enumerate(futs):
+                    outs.append(fut.result())
+                    if progress:
+                        progress(f"{label} {k + 1}/{len(points)}", k + 1, len(points))
         else:
-            outs = []
             for k, p0 in enumerate(points):
                 if progress:
                     progress(f"{label} {k + 1}/{len(points)}", k, len(points))
                 outs.append(_run_start(prob, p0, opt.maxiter))
-        for k, (x, n_it, msg, visited_pts) in enumerate(outs):
+        for k, (x, n_it, msg) in enumerate(outs):
             nit += n_it
-            for key, cand in visited_pts:  # the workers' evaluations, so the best visited point can be found here
-                prob._cache.setdefault(key, cand)
             c = prob.candidate(x)
             ok, _ = prob.meets_constraints(c, x)
             runs.append({"start": tag(k), "objective": prob.objective_value(c), "feasible": ok,

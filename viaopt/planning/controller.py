@@ -21,8 +21,8 @@
   delayed until it holds for that start and every later one.  "Every later one" is checked at
   the exact stop and the starts 1 − 2^-j of the way from the approximation point to it (j = 10 …
   1, then the approximation point itself), from the top down; the crossing between the first that
-  fails and the start above it is bisected to 1e-6 of that way (:class:`_BlendCheck`,
-  :func:`_bisect`), so a violating band between two checked starts can be missed.  If even the
+  fails and the start above it is refined to 1e-6 of that way (:class:`_BlendCheck`,
+  :func:`_refine`), so a violating band between two checked starts can be missed.  If even the
   exact stop fails (an earlier segment still moving), the next segment starts there.  Velocity and
   acceleration limits are checked exactly (the superposed acceleration is piecewise linear between
   the profiles' phase boundaries, so its peaks sit at them and the velocity's at them or at the
@@ -151,14 +151,13 @@ class ControllerPlanner:
     """The KR C4-like PTP planner (see the module docstring).  ``plan`` returns a PlanResult."""
 
     name = "controller"
-    #: Bisection levels per vectorized pass of the blend search (1: plain bisection, the reference
-    #: the comparison tests hold the default to; same result, more calls).
+    #: Bisection levels per vectorized pass of the blend search (2^L − 1 trial starts a pass, plus two
+    #: probes around an estimate of the crossing, :func:`_refine`).  The reference (``_kinematics_first``
+    #: False) bisects plainly with it: 1 is one start a check.
     _bisection_levels = 3
     #: Bisect the kinematic limits' crossing first and check the torques only at it (False: every
     #: bisection step checks the torques too; the reference of the comparison tests).
     _kinematics_first = True
-    #: Bisection levels per pass of the exact kinematic check (2^L − 1 starts a pass, no torques).
-    _kinematic_levels = 4
 
     def __init__(self, options: ControllerOptions | None = None, **kw):
         self.options = replace(options or ControllerOptions(), **kw)
@@ -310,10 +309,12 @@ class ControllerPlanner:
                     out.append(c.violation(c.samples([t_b]), 0))
                 return np.array(out)
 
-            if viol_lam(1.0)[0] <= 0:
+            f1 = float(viol_lam(1.0)[0])
+            if f1 <= 0:
                 return t_b, None
-            if viol_lam(4.0)[0] <= 0:
-                lam = _admissible_root(viol_lam, 1.0, 4.0, 1e-9)
+            f4 = float(viol_lam(4.0)[0])
+            if f4 <= 0:  # one stretch a check: one bisection level a pass, with the probes
+                lam = _refine(viol_lam, 1.0, 4.0, f1, f4, 1e-9, 1)
                 return t_b, replace(nxt, profile=nxt.profile.scaled_in_time(lam), lam=nxt.lam * lam,
                                     adaptation="blend-time-scale")
             # no stretch suffices: postpone as with "delay"
@@ -332,9 +333,12 @@ class ControllerPlanner:
             smp = c.samples(t_b + np.asarray(xs) * span)
             return lambda j: c.violation(smp, j) > 0
 
-        def kinematic_signs(xs):  # the exact kinematic check alone
-            kin = c.kinematic(t_b + np.asarray(xs) * span)
-            return lambda j: kin[j] > 0
+        def values(xs):  # the full check's violations
+            smp = c.samples(t_b + np.asarray(xs) * span)
+            return [c.violation(smp, j) for j in range(len(xs))]
+
+        def kinematic(xs):  # the exact kinematic check alone
+            return c.kinematic(t_b + np.asarray(xs) * span)
 
         if not self._kinematics_first:  # the reference: every step checks the torques too
             scan = c.samples(t_b + theta * span)
@@ -347,15 +351,18 @@ class ControllerPlanner:
 
         # The kinematic limits first, exactly and many starts a pass (cheap: no torques); then one
         # torque check of the kinematically admissible scan starts and of the kinematic crossing;
-        # only where the torques break a limit there does the full bisection run, above it.
-        kin = c.kinematic(t_b + theta * span)
+        # only where the torques break a limit there is the crossing refined with torques, above it.
+        # (Bisection passes with false-position probes, :func:`_refine`: within xtol of the crossing
+        # as the plain bisection, on another point of that tolerance.)
+        kin = kinematic(theta)
         ik = next((j for j in range(theta.size) if kin[j] > 0), None)
         if ik == 0:  # even the exact stop breaks a limit (an earlier segment still moving): no blend
             return seg_end, None
         if ik is None:
             pts = theta
         else:
-            th_k = _bisect(kinematic_signs, theta[ik], theta[ik - 1], xtol, self._kinematic_levels)
+            th_k = _refine(kinematic, theta[ik], theta[ik - 1], kin[ik], kin[ik - 1], xtol, levels,
+                           (theta[ik + 1], kin[ik + 1]) if ik + 1 < theta.size else None)
             pts = np.append(theta[:ik], th_k)
         if c.target is None:  # kinematic limits only
             return (t_b if ik is None else t_b + th_k * span), None
@@ -365,9 +372,11 @@ class ControllerPlanner:
             return t_b + pts[-1] * span, None
         if it == 0:
             return seg_end, None
-        # a scan start above the crossing breaks a torque limit, or the crossing itself does
-        bad, good = (theta[it], theta[it - 1]) if ik is None or it < ik else (th_k, theta[ik - 1])
-        return t_b + _bisect(signs, bad, good, xtol, levels) * span, None
+        # a scan start above the crossing breaks a torque limit, or the crossing itself does: refine
+        # between it and the point above it
+        below = (pts[it + 1], c.violation(smp, it + 1)) if it + 1 < pts.size and pts[it + 1] < pts[it] else None
+        th = _refine(values, pts[it], pts[it - 1], c.violation(smp, it), c.violation(smp, it - 1), xtol, levels, below)
+        return t_b + th * span, None
 
     # ------------------------------------------------------------------ sequence
     def plan(self, robot: Robot, start, motions: Sequence[Motion]) -> PlanResult:
@@ -441,7 +450,8 @@ _FLIP_OFFSETS_S = np.array([0.0, 5e-4, 1e-3, 2e-3, 3e-3, 5e-3, 8e-3])
 
 
 def _bisect(signs, bad: float, good: float, xtol: float, levels_per_pass: int = 1) -> float:
-    """The admissible end of a bracket [bad, good] (either order), bisected below ``xtol``.
+    """The admissible end of a bracket [bad, good] (either order), bisected below ``xtol``: the
+    reference search of the comparison tests (the planner itself uses :func:`_refine`).
 
     ``signs(xs)`` prepares points xs (J,) and returns ``is_bad(j)``, True where point j violates;
     ``bad`` violates, ``good`` does not.  Returns the bisection's admissible end (within ``xtol`` of a
@@ -476,13 +486,53 @@ def _bisect(signs, bad: float, good: float, xtol: float, levels_per_pass: int = 
     return good
 
 
-def _admissible_root(f, bad: float, good: float, xtol: float) -> float:
-    """:func:`_bisect` of a function ``f(xs) -> values (J,)`` (violating where > 0)."""
-    def signs(xs):
-        fx = np.asarray(f(xs))
-        return lambda j: fx[j] > 0
+def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: float, levels: int,
+            beyond: tuple[float, float] | None = None) -> float:
+    """The admissible end of a bracket [bad, good] (either order) within ``xtol`` of a crossing:
+    bisection ``levels`` levels a pass plus two probes around an estimate of the crossing.
 
-    return _bisect(signs, bad, good, xtol)
+    ``values(xs)`` returns the violations (J,) at points xs (J,) (> 0 violates); ``f_bad`` > 0 and
+    ``f_good`` ≤ 0 are those at the ends.  Each pass evaluates, in one call, the 2^L − 1 points that
+    split the bracket into equal parts and an estimate of the crossing ± d (d a 4096 · 2^L-th of the
+    bracket, at least xtol / 2).  The estimate extrapolates the violating side's last two points
+    linearly to zero (a blend's violation typically rises linearly on that side while the admissible
+    side may be flat, at a motion's own limit, where false position would stall); where that falls
+    outside the bracket, it is the bracket's false-position point.  The new bracket is the last sign change before the good end among all the points (the top
+    crossing they resolve), so it shrinks by at least 2^L a pass, and to 2 d where the estimate is good.
+    ``beyond``: (point, violation) of a violating point beyond the bad end, if known (the first pass's
+    extrapolation).
+    """
+    # the violating point beyond the bad end (from the last pass)
+    x_prev, f_prev = beyond if beyond is not None and beyond[1] > 0.0 else (None, None)
+    while abs(good - bad) > xtol:
+        w = good - bad
+        n = 2**levels
+        while n > 2 and abs(w) / n < xtol:
+            n //= 2
+        xs = bad + w * (np.arange(1, n) / n)
+        estimates = []
+        if x_prev is not None and f_prev > f_bad > 0.0:  # the violating side extrapolated
+            estimates.append(bad + (bad - x_prev) * (f_bad / (f_prev - f_bad)))
+        if f_bad > 0.0 >= f_good and np.isfinite(f_bad) and np.isfinite(f_good):  # false position
+            estimates.append(bad + w * (f_bad / (f_bad - f_good)))
+        d = max(0.5 * xtol, abs(w) / (n * 4096.0)) * np.sign(w)
+        for r in estimates[:1] if len(estimates) == 1 or _inside(estimates[0], bad, w) else estimates[1:]:
+            probes = np.array([r - d, r + d])
+            xs = np.concatenate([xs, probes[_inside(probes, bad, w)]])
+        fx = np.asarray(values(xs), dtype=float)
+        order = np.argsort((xs - bad) / w, kind="stable")
+        pos = np.concatenate([[bad], xs[order], [good]])
+        val = np.concatenate([[f_bad], fx[order], [f_good]])
+        j = int(np.flatnonzero(val > 0.0)[-1])  # the last violating point; every point after it holds
+        x_prev, f_prev = (pos[j - 1], val[j - 1]) if j > 0 and val[j - 1] > 0.0 else (None, None)
+        bad, f_bad, good, f_good = pos[j], val[j], pos[j + 1], val[j + 1]
+    return float(good)
+
+
+def _inside(x, bad: float, w: float):
+    """Whether x lies strictly inside the bracket from ``bad`` over the signed width ``w``."""
+    f = (np.asarray(x) - bad) / w
+    return (f > 0.0) & (f < 1.0)
 
 
 @dataclass
