@@ -131,3 +131,19 @@ def test_cli_help_states_units():
     assert "Tube radius around the initial TCP path [m]" in r.stdout and "[deg]" in r.stdout
     r = viaopt("--version")
     assert r.returncode == 0 and r.stdout.startswith("viaopt ")
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["evaluate"], "Missing argument 'program'"),
+    (["calibrate", "examples/paper/measurements.csv", "--robot", "kr210"], "Missing option '--write'"),
+    (["optimize", "examples/T1.src", "--bogus-option"], "No such option"),
+])
+def test_cli_usage_errors_exit_2_without_a_traceback(args, expected):
+    """A missing argument or option, or an unknown option, is a usage error: exit 2 and Click's message,
+    no traceback (whether Typer uses Click itself or its own copy of it), as JSON with --json."""
+    r = viaopt(*args)
+    assert r.returncode == 2, (r.returncode, r.stderr[-500:])
+    assert expected in r.stderr and "Traceback" not in r.stderr
+    j = viaopt(*args, "--json")
+    assert j.returncode == 2
+    assert json.loads(j.stdout)["error"]["kind"] == "usage" and expected in json.loads(j.stdout)["error"]["message"]

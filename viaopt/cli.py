@@ -16,7 +16,6 @@ import traceback
 from pathlib import Path
 from typing import Optional
 
-import click
 import typer
 from rich.console import Console
 
@@ -37,6 +36,27 @@ def _emit(obj: dict) -> None:
     sys.stdout.write(console.json_text(obj) + "\n")
 
 
+def _click_classes(name: str) -> tuple[type, ...]:
+    """Click's exception class ``name`` from Click itself and from the copy of Click that Typer ≥ 0.2x
+    vendors (``typer._click``), whose usage errors are not Click's."""
+    import importlib
+
+    out = []
+    for mod in ("click.exceptions", "typer._click.exceptions", "typer.exceptions"):
+        try:
+            cls = getattr(importlib.import_module(mod), name, None)
+        except ImportError:
+            continue
+        if isinstance(cls, type) and cls not in out:
+            out.append(cls)
+    return tuple(out)
+
+
+USAGE_ERRORS = _click_classes("UsageError")
+BAD_PARAMETER = _click_classes("BadParameter")
+ABORTS = _click_classes("Abort")
+
+
 def _error_exit(kind: str, message: str, code: int) -> None:
     if STATE["json"]:
         _emit(console.error_object(kind, message))
@@ -49,7 +69,7 @@ def _guard(fn):
     """Run a command body under the one error handler (see the module docstring)."""
     try:
         return fn()
-    except (InputError, click.BadParameter) as e:
+    except (InputError, *BAD_PARAMETER) as e:
         _error_exit("input", str(e), 2)
     except (FileNotFoundError, IsADirectoryError, PermissionError) as e:
         _error_exit("input", f"{e.filename}: {e.strerror}", 2)
@@ -436,9 +456,9 @@ def main(argv: list[str] | None = None):
     args = [a for a in args if a != "--debug"]
     try:
         rv = app(args, standalone_mode=False, prog_name="viaopt")
-    except click.exceptions.Abort:
+    except ABORTS:
         _error_exit("interrupted", "interrupted; nothing was written", 130)
-    except click.UsageError as e:
+    except USAGE_ERRORS as e:
         if not STATE["json"]:
             e.show()
             sys.exit(2)
