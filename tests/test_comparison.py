@@ -103,9 +103,22 @@ def test_comparison_blend_search_against_bisection_of_full_checks(kr210, paper, 
     from viaopt.planning import ControllerPlanner
     from viaopt.planning import controller as ctl
 
-    refined = []
-    refine = ctl._refine
-    monkeypatch.setattr(ctl, "_refine", lambda *a, **k: refined.append(1) or refine(*a, **k))
+    calls, refined = [0], []
+    refine, blend_start = ctl._refine, ctl.ControllerPlanner._blend_start
+
+    def counting_refine(*a, **k):
+        calls[0] += 1
+        return refine(*a, **k)
+
+    def counting_blend_start(self, *a, **k):
+        before = calls[0]
+        out = blend_start(self, *a, **k)
+        if self is fast:
+            refined.append(calls[0] > before)
+        return out
+
+    monkeypatch.setattr(ctl, "_refine", counting_refine)
+    monkeypatch.setattr(ctl.ControllerPlanner, "_blend_start", counting_blend_start)
     fast, reference = ControllerPlanner(), ControllerPlanner()
     reference._bisection_levels = 1
     reference._kinematics_first = False
@@ -113,7 +126,7 @@ def test_comparison_blend_search_against_bisection_of_full_checks(kr210, paper, 
         a, b = fast.plan(kr210, start, motions), reference.plan(kr210, start, motions)
         assert a.duration == pytest.approx(b.duration, abs=2e-6)
         assert a.motions[0].blend_overlap_s == pytest.approx(b.motions[0].blend_overlap_s, abs=2e-6)
-    assert len(refined) >= 15  # most of the 20 blends have a crossing to refine
+    assert len(refined) == 20 and sum(refined) >= 15  # most of the 20 blends have a crossing to refine
 
 
 def _segment_limits(robot, qa, qb):

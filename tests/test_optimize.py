@@ -187,3 +187,32 @@ def test_comparison_optimum_and_evaluations_do_not_depend_on_the_worker_processe
         (two.travel_time_s, two.energy_J, two.v_percent, two.a_percent)
     assert runs[0].nfev == runs[1].nfev and runs[0].nit == runs[1].nit
     assert [(s["start"], s["objective"]) for s in runs[0].starts] == [(s["start"], s["objective"]) for s in runs[1].starts]
+
+
+class _FailingPlanner:
+    """A planner with a bug: the 40th plan of a process raises (in a worker process, with workers)."""
+
+    name = "failing"
+
+    def __init__(self):
+        from viaopt.planning import ControllerPlanner
+
+        self.inner, self.calls = ControllerPlanner(), 0
+
+    def plan(self, robot, start, motions):
+        self.calls += 1
+        if self.calls == 40:
+            raise RuntimeError("planner bug")
+        return self.inner.plan(robot, start, motions)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_planner_bug_in_one_start_propagates_and_stops_the_others(kr210, paper, workers):
+    """A bug (not a PlanningError) raised while evaluating a candidate, in this process or in a worker,
+    ends the optimization with that exception; with threads the other starts are cancelled and the
+    call returns instead of hanging."""
+    traj, _ = paper
+    qa, qb = traj["T1"]
+    with pytest.raises(RuntimeError, match="planner bug"):
+        optimize_motion(kr210, qa, motion(qb), OptimizeOptions(objective="energy", workers=workers),
+                        planner=_FailingPlanner())

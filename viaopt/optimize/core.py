@@ -57,6 +57,10 @@ FD_STEP_PERCENT = 1e-3
 #: relative margin on t_thr inside the solver (the final check is exact: t <= t_thr)
 TIME_MARGIN = 2e-5
 OBJECTIVES = tuple(m.value for m in Objective)
+
+
+class SolveCancelled(RuntimeError):
+    """A start stopped because the solve was cancelled (another start failed, or an interrupt)."""
 _AXIS_NAMES = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
 
 
@@ -272,7 +276,11 @@ class MotionProblem:
         self.nfev = 0
         self._cache: dict = {}
         self._pool = None  # worker processes that evaluate candidates (set by _candidate_pool)
-        self._lock = threading.Lock()  # for nfev: the local starts may run in threads
+        # the local starts may run in threads: the cache, nfev and the points being evaluated
+        # (key → Event) are updated under this lock; _cancelled stops every thread's waits
+        self._lock = threading.Lock()
+        self._inflight: dict = {}
+        self._cancelled = threading.Event()
         self.initial = self.evaluate_motions([original], dt=options.dt_final)
         self.t_thr = float(options.t_thr if options.t_thr is not None else self.initial[0])
         self.initial_opt_dt = self.evaluate_motions([original], dt=options.dt_opt)
@@ -332,15 +340,8 @@ class MotionProblem:
         """Evaluate parameters p (cached); infeasible plans give ``feasible=False``."""
         dt = self.opt.dt_opt if dt is None else dt
         p = np.asarray(p, dtype=float)
-        key = (dt, p.tobytes())
-        c = self._cache.get(key)
-        if c is not None:
-            return c
-        c = self._pool.apply(_worker_candidate, ((p, dt),)) if self._pool is not None else self._evaluate(p, dt)
-        with self._lock:
-            self.nfev += 1
-        self._store(key, c)
-        return c
+        c = self._cache.get((dt, p.tobytes()))
+        return c if c is not None else self.candidates([p], dt)[0]
 
     def _evaluate(self, p: np.ndarray, dt: float) -> Candidate:
         """The candidate at p, sampled at dt [s] (no cache)."""
@@ -359,33 +360,61 @@ class MotionProblem:
 
     def candidates(self, ps: Sequence[np.ndarray], dt: float | None = None) -> list[Candidate]:
         """:meth:`candidate` at many parameter vectors: the ones not evaluated yet in one batch, on the
-        worker processes when there are (the same candidates as one by one, in the given order)."""
+        worker processes when there are (the same candidates as one by one, in the given order).
+
+        Safe to call from the threads of concurrent starts: a point another thread is evaluating is
+        waited for, not evaluated twice, so the evaluation count is that of a serial run; every wait
+        ends with :class:`SolveCancelled` once the solve is cancelled (:attr:`_cancelled`)."""
         dt = self.opt.dt_opt if dt is None else dt
         ps = [np.asarray(p, dtype=float) for p in ps]
-        found: dict = {}
-        todo = []
-        for p in ps:
-            key = (dt, p.tobytes())
-            if key not in found:
-                c = self._cache.get(key)
-                found[key] = c
-                if c is None:
-                    todo.append(p)
-        if self._pool is not None and len(todo) > 1:
-            for p, c in zip(todo, self._pool.map(_worker_candidate, [(p, dt) for p in todo], chunksize=1)):
+        keys = [(dt, p.tobytes()) for p in ps]
+        mine: dict = {}
+        theirs: dict = {}
+        with self._lock:
+            for k, p in zip(keys, ps):
+                if k in self._cache or k in mine or k in theirs:
+                    continue
+                if k in self._inflight:
+                    theirs[k] = self._inflight[k]
+                else:
+                    mine[k] = p
+                    self._inflight[k] = threading.Event()
+        try:
+            if mine:
+                todo = list(mine.values())
+                if self._pool is None:
+                    results = [self._evaluate(p, dt) for p in todo]
+                elif len(todo) == 1:
+                    results = [self._wait(self._pool.apply_async(_worker_candidate, ((todo[0], dt),)))]
+                else:
+                    results = self._wait(self._pool.map_async(_worker_candidate, [(p, dt) for p in todo],
+                                                              chunksize=1))
                 with self._lock:
-                    self.nfev += 1
-                self._store((dt, p.tobytes()), c)
-                found[(dt, p.tobytes())] = c
-        else:
-            for p in todo:
-                found[(dt, p.tobytes())] = self.candidate(p, dt)
-        return [found[(dt, p.tobytes())] for p in ps]
+                    for k, c in zip(mine, results):
+                        self._cache[k] = c
+                        self.nfev += 1
+        finally:
+            with self._lock:
+                for k in mine:
+                    self._inflight.pop(k).set()
+        for ev in theirs.values():
+            while not ev.wait(0.05):
+                if self._cancelled.is_set():
+                    raise SolveCancelled("the solve was cancelled")
+        # a point whose evaluating thread failed is evaluated here
+        return [self._cache.get(k) or self.candidates([p], dt)[0] for k, p in zip(keys, ps)]
 
-    def _store(self, key, c: Candidate) -> None:
-        if len(self._cache) > 20000:
-            self._cache.clear()
-        self._cache[key] = c
+    def _wait(self, result):
+        """The value of a worker-pool result, waited for in short steps so that a cancelled solve
+        (another start failed, or the user interrupted) stops this thread too."""
+        import multiprocessing as mp
+
+        while True:
+            try:
+                return result.get(0.05)
+            except mp.TimeoutError:
+                if self._cancelled.is_set():
+                    raise SolveCancelled("the solve was cancelled") from None
 
     # ------------------------------------------------------------- problem pieces
     def bounds(self) -> list[tuple[float, float]]:
@@ -532,9 +561,43 @@ def _run_start(problem: "MotionProblem", p0: np.ndarray, maxiter: int):
     return np.asarray(r.x, float), int(getattr(r, "nit", 0)), str(r.message)
 
 
+def _threaded_starts(prob: "MotionProblem", points, maxiter: int, progress, label: str) -> list:
+    """:func:`_run_start` of every point in a thread of its own, the results in the points' order.  The
+    first failure (or an interrupt) cancels the others (:class:`SolveCancelled` at their next wait) and
+    is raised once they have stopped."""
+    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+    ex = ThreadPoolExecutor(len(points))
+    futs = [ex.submit(_run_start, prob, p0, maxiter) for p0 in points]
+    try:
+        pending = set(futs)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                f.result()  # raises a start's failure at once
+            if progress:
+                n = len(futs) - len(pending)
+                progress(f"{label} {n}/{len(futs)}", n, len(futs))
+        return [f.result() for f in futs]
+    except BaseException:
+        prob._cancelled.set()
+        raise
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+        prob._cancelled.clear()
+
+
 def _worker_candidate(args):
     p, dt = args
     return _WORKER_PROBLEM._evaluate(p, dt)
+
+
+def _worker_init():
+    """Worker processes ignore Ctrl-C: the parent cancels the solve and terminates them (a worker
+    killed by the interrupt would leave its task's result unset and a waiting start hanging)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 @contextmanager
@@ -555,7 +618,7 @@ def _candidate_pool(prob: "MotionProblem", workers: int):
         return
     _WORKER_PROBLEM = prob
     try:
-        with ctx.Pool(workers) as pool:
+        with ctx.Pool(workers, initializer=_worker_init) as pool:
             prob._pool = pool
             try:
                 yield pool
@@ -802,14 +865,7 @@ def _solve(prob: MotionProblem, spec: ObjectiveSpec, initial: Candidate, opt: Op
         if prob._pool is not None and len(points) > 1:
             # one thread per start, every evaluation on the worker processes: the cores stay busy as long
             # as any start has work (each start's result depends on its own evaluations alone)
-            from concurrent.futures import ThreadPoolExecutor
-
-            with ThreadPoolExecutor(len(points)) as ex:
-                futs = [ex.submit(_run_start, prob, p0, opt.maxiter) for p0 in points]
-                for k, fut in enumerate(futs):
-                    outs.append(fut.result())
-                    if progress:
-                        progress(f"{label} {k + 1}/{len(points)}", k + 1, len(points))
+            outs = _threaded_starts(prob, points, opt.maxiter, progress, label)
         else:
             for k, p0 in enumerate(points):
                 if progress:

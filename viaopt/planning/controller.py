@@ -89,7 +89,8 @@ class ControllerOptions:
     line_grid : int
         Nodes of the A/B/G tables along a segment.
     blend_samples : int
-        Samples of a blend window for its limit check (plus the profiles' phase boundaries in it).
+        Torque samples of a blend window for its limit check (plus the phase boundaries, acceleration
+        zeros and friction flips in it); velocity and acceleration are checked exactly.
     blend_margin : float
         Share of the velocity (and acceleration) limits a blend may use [-].  1 (default): the
         check samples the profiles' phase boundaries, where the superposed acceleration peaks, so no
@@ -155,8 +156,9 @@ class ControllerPlanner:
     #: probes around an estimate of the crossing, :func:`_refine`).  The reference (``_kinematics_first``
     #: False) bisects plainly with it: 1 is one start a check.
     _bisection_levels = 3
-    #: Bisect the kinematic limits' crossing first and check the torques only at it (False: every
-    #: bisection step checks the torques too; the reference of the comparison tests).
+    #: Find the kinematic limits' crossing first (exact check, no torques), then check the torques at it
+    #: and at the scan's starts above it (False: every bisection step checks the torques too; the
+    #: reference of the comparison tests).
     _kinematics_first = True
 
     def __init__(self, options: ControllerOptions | None = None, **kw):
@@ -502,6 +504,8 @@ def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: 
     ``beyond``: (point, violation) of a violating point beyond the bad end, if known (the first pass's
     extrapolation).
     """
+    if levels < 1:
+        raise ValueError(f"_refine needs at least one bisection level a pass, got {levels}")
     # the violating point beyond the bad end (from the last pass)
     x_prev, f_prev = beyond if beyond is not None and beyond[1] > 0.0 else (None, None)
     while abs(good - bad) > xtol:
@@ -511,12 +515,13 @@ def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: 
             n //= 2
         xs = bad + w * (np.arange(1, n) / n)
         estimates = []
-        if x_prev is not None and f_prev > f_bad > 0.0:  # the violating side extrapolated
+        if x_prev is not None and np.isfinite(f_prev) and f_prev > f_bad > 0.0:  # the violating side extrapolated
             estimates.append(bad + (bad - x_prev) * (f_bad / (f_prev - f_bad)))
         if f_bad > 0.0 >= f_good and np.isfinite(f_bad) and np.isfinite(f_good):  # false position
             estimates.append(bad + w * (f_bad / (f_bad - f_good)))
-        d = max(0.5 * xtol, abs(w) / (n * 4096.0)) * np.sign(w)
-        for r in estimates[:1] if len(estimates) == 1 or _inside(estimates[0], bad, w) else estimates[1:]:
+        if estimates:
+            r = estimates[0] if len(estimates) == 1 or _inside(estimates[0], bad, w) else estimates[1]
+            d = max(0.5 * xtol, abs(w) / (n * 4096.0)) * np.sign(w)
             probes = np.array([r - d, r + d])
             xs = np.concatenate([xs, probes[_inside(probes, bad, w)]])
         fx = np.asarray(values(xs), dtype=float)
@@ -571,8 +576,10 @@ class _BlendCheck:
     the start), the phase boundaries, the acceleration zeros (velocity peaks) and, after an axis'
     velocity reversal, a few samples where Coulomb friction flips.  The torque ratio over
     ``torque_target`` is refined by the parabola through its worst sample and its neighbours
-    (:func:`_group_peaks`; at a corner it may overshoot, a conservative error).  The full violation
-    of a start is the larger of the kinematic one and the torque peak minus 1.
+    (:func:`_group_peaks`), except where the worst sample is a phase boundary (a kink, where the
+    parabola would overshoot; the sample is taken as it is, so a peak just beside a boundary, between
+    samples, can be underestimated, as a sampled check can).  The full violation of a start is the
+    larger of the kinematic one and the torque peak minus 1.
     """
 
     def __init__(self, robot: Robot, q0: np.ndarray, moving: list[Segment], dq: np.ndarray, prof, t_hi: float,
@@ -649,8 +656,9 @@ class _BlendCheck:
         order = np.lexsort((t, g))
         t, g, corner = t[order], g[order], corner[order]
         q, qd, qdd = self._kinematics(t, u[g])
-        # extra samples: where an axis' acceleration crosses zero (its velocity peaks: linear
-        # between these samples, so exact) and just after a velocity reversal (Coulomb flips)
+        # extra torque samples: where an axis' acceleration crosses zero (its velocity peaks; the
+        # acceleration is linear between these samples, so the zero is exact) and just after a
+        # velocity reversal (Coulomb flips)
         same = (g[1:] == g[:-1])[:, None]
 
         def crossings(y):
