@@ -499,10 +499,11 @@ def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: 
     bracket, at least xtol / 2).  The estimate extrapolates the violating side's last two points
     linearly to zero (a blend's violation typically rises linearly on that side while the admissible
     side may be flat, at a motion's own limit, where false position would stall); where that falls
-    outside the bracket, it is the bracket's false-position point.  The new bracket is the last sign change before the good end among all the points (the top
-    crossing they resolve), so it shrinks by at least 2^L a pass, and to 2 d where the estimate is good.
-    ``beyond``: (point, violation) of a violating point beyond the bad end, if known (the first pass's
-    extrapolation).
+    outside the bracket, it is the bracket's false-position point.  The new bracket is the last sign
+    change before the good end among all the points (the top crossing they resolve), so it shrinks by
+    at least 2^L a pass, and to 2 d where the estimate is good.  A NaN counts as admissible, as in
+    :func:`_bisect`.  ``beyond``: (point, violation) of a violating point beyond the bad end, if known
+    (the first pass's extrapolation).
     """
     if levels < 1:
         raise ValueError(f"_refine needs at least one bisection level a pass, got {levels}")
