@@ -339,8 +339,13 @@ class ControllerPlanner:
             smp = c.samples(t_b + np.asarray(xs) * span)
             return [c.violation(smp, j) for j in range(len(xs))]
 
+        known: dict = {}  # θ → its kinematic violation, for the torque batch
+
         def kinematic(xs):  # the exact kinematic check alone
-            return c.kinematic(t_b + np.asarray(xs) * span)
+            xs = np.asarray(xs, dtype=float)
+            v = c.kinematic(t_b + xs * span)
+            known.update(zip(xs.tolist(), v.tolist()))
+            return v
 
         if not self._kinematics_first:  # the reference: every step checks the torques too
             scan = c.samples(t_b + theta * span)
@@ -368,7 +373,7 @@ class ControllerPlanner:
             pts = np.append(theta[:ik], th_k)
         if c.target is None:  # kinematic limits only
             return (t_b if ik is None else t_b + th_k * span), None
-        smp = c.samples(t_b + pts * span)
+        smp = c.samples(t_b + pts * span, [known[x] for x in pts.tolist()])
         it = next((j for j in range(pts.size) if c.violation(smp, j) > 0), None)
         if it is None:
             return t_b + pts[-1] * span, None
@@ -632,12 +637,13 @@ class _BlendCheck:
             m = np.maximum(m, (np.abs(qdd) / self.alim).max(axis=(1, 2)))
         return np.where(u < t_hi, m / self.margin - 1.0, -1.0)
 
-    def samples(self, starts) -> _BlendSamples:
-        """The exact kinematic check for trial starts (J,) [s], and the torque samples of those whose
-        kinematic limits hold (none without a torque target)."""
+    def samples(self, starts, kinematic=None) -> _BlendSamples:
+        """The exact kinematic check for trial starts (J,) [s] (or its values ``kinematic`` (J,) where
+        the caller has them), and the torque samples of those whose kinematic limits hold (none without
+        a torque target)."""
         u = np.atleast_1d(np.asarray(starts, dtype=float))
         J, t_hi, ev = u.size, self.t_hi, self.ev
-        kin = self.kinematic(u)
+        kin = self.kinematic(u) if kinematic is None else np.asarray(kinematic, dtype=float)
         sampled = (kin <= 0.0) & (u < t_hi) if self.target is not None else np.zeros(J, bool)
         n_grid = np.where(sampled, np.floor((t_hi - u) / self.spacing * (1.0 - 1e-12)).astype(int) + 1, 0)
         n_grid = np.maximum(n_grid, 0)
