@@ -30,9 +30,9 @@
   (so the samples do not move with the trial start and their number follows the window's length)
   plus the boundaries, the acceleration zeros and a few samples after a velocity reversal, and their
   peak is refined by a parabola except at a phase boundary (a kink).  A motion that itself runs at a
-  limit does not count as a violation.  In the blend the jerk may reach the sum of both motions' jerks (``blend_acceleration_limit=False``
-  lets the accelerations add up too, holding only the drive's hard limits, motor speed and
-  torque).  The travel time is the latest segment end.
+  limit does not count as a violation.  In the blend the jerk may reach the sum of both motions'
+  jerks (``blend_acceleration_limit=False`` lets the accelerations add up too, holding only the
+  drive's hard limits, motor speed and torque).  The travel time is the latest segment end.
 
 Travel time and torques are continuous in targets and overrides: closed-form profiles,
 root finding to 1e-12 (1e-6 of the blend's range for a blend start), and phase-locked samples.
@@ -323,7 +323,7 @@ class ControllerPlanner:
 
         # The blend may start at θ (0: earliest, 1: exact stop) when every later start is also
         # admissible: scan down from the exact stop (θ = 1 − 2^-j, j = 10 … 1, then 0) to the first
-        # violation, then bisect that crossing.  (The admissible set can have holes; taking its top
+        # violation, then refine that crossing.  (The admissible set can have holes; taking its top
         # component keeps the travel time continuous in the targets.)
         c = check(nxt.profile)
         span = seg_end - t_b
