@@ -531,12 +531,12 @@ class MotionProblem:
             g.append(self.opt.max_detour_rad - detour)
         return np.asarray(g, dtype=float)
 
-    def admissible_visited(self, exclude=()) -> list[tuple[float, bytes]]:
-        """The evaluated points (at ``dt_opt``, not in ``exclude``) that meet every constraint, as
+    def admissible_visited(self) -> list[tuple[float, bytes]]:
+        """The evaluated points (at ``dt_opt``) that meet every constraint, as
         (objective value, parameter bytes), best first."""
         dt = self.opt.dt_opt
         out = [(self.objective_value(c), k[1]) for k, c in list(self._cache.items())
-               if k[0] == dt and k not in exclude and c.feasible
+               if k[0] == dt and c.feasible
                and self.meets_constraints(c, np.frombuffer(k[1], dtype=float))[0]]
         out.sort()  # by value, then by the parameters' bytes: independent of the order of evaluation
         return out

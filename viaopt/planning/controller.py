@@ -331,13 +331,13 @@ class ControllerPlanner:
         # 1e-6 of the blend window: far below the optimizer's finite-difference scale
         xtol, levels = 1e-6, self._bisection_levels
 
-        def signs(xs):  # the full check (torques where the kinematics hold)
-            smp = c.samples(t_b + np.asarray(xs) * span)
-            return lambda j: c.violation(smp, j) > 0
-
-        def values(xs):  # the full check's violations
+        def values(xs):  # the full check's violations (torques where the kinematics hold)
             smp = c.samples(t_b + np.asarray(xs) * span)
             return [c.violation(smp, j) for j in range(len(xs))]
+
+        def signs(xs):  # the same, as the signs the reference bisection asks for
+            v = values(xs)
+            return lambda j: v[j] > 0
 
         known: dict = {}  # θ → its kinematic violation, for the torque batch
 
@@ -646,9 +646,8 @@ class _BlendCheck:
         kin = self.kinematic(u) if kinematic is None else np.asarray(kinematic, dtype=float)
         sampled = (kin <= 0.0) & (u < t_hi) if self.target is not None else np.zeros(J, bool)
         n_grid = np.where(sampled, np.floor((t_hi - u) / self.spacing * (1.0 - 1e-12)).astype(int) + 1, 0)
-        n_grid = np.maximum(n_grid, 0)
-        grid = t_hi - self.spacing * np.arange(max(int(n_grid.max()), 0))
-        ev_next = u[:, None] + self.prof.boundaries[None, :]
+        grid = t_hi - self.spacing * np.arange(int(n_grid.max()))
+        ev_next = u[:, None] + self.ev_next[None, :]
         live = sampled[:, None]
         parts = [  # (times (J, k), mask)
             (u[:, None], live),
@@ -709,7 +708,7 @@ class _BlendCheck:
         return smp.full[j]
 
 
-def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray, corner: np.ndarray | None = None) -> np.ndarray:
+def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray, corner: np.ndarray) -> np.ndarray:
     """Largest value of each group of samples m(t), refined by the parabola through the group's best
     sample and its neighbours (never below the best sample): a continuous estimate of the true
     maximum, so that a root in a blend start moves smoothly instead of jumping with the sample set.
@@ -737,9 +736,7 @@ def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray, corner: np.ndarray
         b = s0 + c * d0
         x = -b / (2 * c)
         top = y1 + b * x + c * x * x
-    ok &= (c < 0) & (-d0 <= x) & (x <= d1)
-    if corner is not None:
-        ok &= ~corner[k]
+    ok &= (c < 0) & (-d0 <= x) & (x <= d1) & ~corner[k]
     return np.where(ok, np.maximum(y1, top), y1)
 
 
