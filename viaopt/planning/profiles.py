@@ -100,12 +100,9 @@ class Profile:
         inside = t.size == 0 or bool(t.min() > 0.0 and t.max() < T)
         tc = t if inside else np.minimum(np.maximum(t, 0.0), T)
         k = np.searchsorted(inner, tc, side="right")  # phase index 0..6
-        t0, jj, ak, vk, pk, hak = np.take(table, k, axis=1)
-        tau = tc - t0
-        jt = jj * tau
-        aa = ak + jt
-        vv = vk + tau * (ak + 0.5 * jt)
-        pp = pk + tau * (vk + tau * (hak + jt / 6.0))
+        rows = np.take(table, k, axis=1)
+        jj = rows[1]
+        pp, vv, aa = _phase_polynomials(rows, tc)
         if not inside:  # some samples clamped (or not numbers)
             out = ~((t > 0.0) & (t < T))
             pp[out] = 0.0
@@ -147,6 +144,19 @@ class Profile:
         """The same path stretched in time by ``lam`` (> 1 is slower): limits (V/λ, A/λ², J/λ³)."""
         V, A, J = self.limits
         return double_s(self.distance, V / lam, A / lam**2, J / lam**3)
+
+
+def _phase_polynomials(rows, tc):
+    """Position, velocity and acceleration at clamped times ``tc`` from the gathered phase start states
+    ``rows`` = (phase start time, jerk, a0, v0, p0, a0/2), each shaped like ``tc`` (constant jerk in
+    the phase)."""
+    t0, jj, ak, vk, pk, hak = rows
+    tau = tc - t0
+    jt = jj * tau
+    aa = ak + jt
+    vv = vk + tau * (ak + 0.5 * jt)
+    pp = pk + tau * (vk + tau * (hak + jt / 6.0))
+    return pp, vv, aa
 
 
 def double_s(distance: float, V: float, A: float, J: float) -> Profile:
@@ -271,12 +281,9 @@ class TimeSyncProfile:
         k = np.empty((m, t.size), dtype=np.intp)
         for i in range(m):
             k[i] = np.searchsorted(inner[i], tc[i], side="right") + 7 * i  # column of the phase
-        t0, jj, ak, vk, pk, hak = np.take(table, k, axis=1)  # each (m, N)
-        tau = tc - t0
-        jt = jj * tau
-        aa = ak + jt
-        vv = vk + tau * (ak + 0.5 * jt)
-        pp = pk + tau * (vk + tau * (hak + jt / 6.0))
+        rows = np.take(table, k, axis=1)  # (6, m, N)
+        jj = rows[1]
+        pp, vv, aa = _phase_polynomials(rows, tc)
         outside = ~((tt > 0.0) & (tt < T))
         if outside.any():
             pp = np.where(outside, 0.0, pp)
