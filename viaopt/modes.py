@@ -17,6 +17,11 @@ class Phase(StrEnum):
     MOTION = "MOTION"
 
 
+#: Each phase's text as a plain ``str``, what per-sample phase arrays hold (``<U6``; an enum member's
+#: ``.value`` is a slow property to call per array).
+PHASE_TEXT = {p: p.value for p in Phase}
+
+
 class Sync(StrEnum):
     """Axis synchronization of a PTP motion.
 

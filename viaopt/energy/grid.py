@@ -23,10 +23,9 @@ import numpy as np
 
 from ..robot.model import EnergyParams
 
-from ..modes import Phase
+from ..modes import PHASE_TEXT, Phase
 
 IDLE, HOLD, MOTION = Phase.IDLE, Phase.HOLD, Phase.MOTION
-_IDLE_TEXT, _HOLD_TEXT = IDLE.value, HOLD.value  # (an enum's .value is a slow property)
 
 
 def grid_power(p_dc, params: EnergyParams) -> tuple[np.ndarray, np.ndarray]:
@@ -127,7 +126,7 @@ def grid_energy(t, p_dc, params: EnergyParams, phase=None) -> EnergyResult:
         ph = np.asarray(phase)
         if ph.dtype.kind != "U":
             ph = np.asarray(phase, dtype=object)
-        idle, hold = ph == _IDLE_TEXT, ph == _HOLD_TEXT
+        idle, hold = ph == PHASE_TEXT[IDLE], ph == PHASE_TEXT[HOLD]
         idle = idle if idle.any() else None
         hold = hold if hold.any() else None
     idle_iv = np.zeros(h.shape, dtype=bool) if idle is None else idle[:-1] & idle[1:]

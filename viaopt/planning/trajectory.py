@@ -14,12 +14,11 @@ from typing import Any, Protocol, Sequence
 
 import numpy as np
 
-from ..modes import Phase
+from ..modes import PHASE_TEXT, Phase
 from ..robot import dynamics as dyn
 from .profiles import Profile
 
 MOTION, HOLD, IDLE = Phase.MOTION, Phase.HOLD, Phase.IDLE
-_MOTION_TEXT, _HOLD_TEXT = MOTION.value, HOLD.value  # (an enum's .value is a slow property)
 
 # Bounds on what one plan may ask for, so absurd inputs fail fast instead of exhausting memory or time.
 MAX_MOTIONS = 10_000  # motions in one chain
@@ -95,9 +94,9 @@ def hold_phases(t, holds) -> np.ndarray:
     :class:`~viaopt.modes.Phase`), which numpy compares without a Python call per sample.
     """
     t = np.atleast_1d(np.asarray(t, dtype=float))
-    ph = np.full(t.shape, _MOTION_TEXT, dtype="<U6")
+    ph = np.full(t.shape, PHASE_TEXT[MOTION], dtype="<U6")
     for a, b in holds:
-        ph[(t >= a) & (t <= b)] = _HOLD_TEXT
+        ph[(t >= a) & (t <= b)] = PHASE_TEXT[HOLD]
     return ph
 
 
