@@ -40,6 +40,7 @@ root finding to 1e-12 (1e-6 of the blend's range for a blend start), and phase-l
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, replace
 from typing import Sequence
 
@@ -62,7 +63,23 @@ from .trajectory import (
     check_motions,
 )
 
+try:  # the compiled inner loops (optional: their NumPy twins below are the reference and the fallback)
+    from . import _kernels as _compiled
+except ImportError:  # pragma: no cover - a build without a C compiler
+    _compiled = None
+
 _EPS_DQ = 1e-9  # rad: axes moving less than this do not constrain the profile
+
+
+def kernels_enabled() -> bool:
+    """Whether the planner runs its compiled inner loops (``viaopt.planning._kernels``, built at install
+    where a C compiler is found; ``VIAOPT_KERNELS=0`` in the environment turns them off).  Without them it
+    runs the NumPy twins: the same plans, bit for bit in the blend's kinematics and up to rounding in the
+    segments' torque ratios, a few times slower."""
+    return _kernels is not None
+
+
+_kernels = None if os.environ.get("VIAOPT_KERNELS", "1") == "0" else _compiled
 
 
 @dataclass(frozen=True)
@@ -595,12 +612,20 @@ class _BlendCheck:
         self.vlim, self.alim, self.margin, self.target = vlim, alim, margin, torque_target
         self.temperature_C, self.spacing = temperature_C, spacing
         self.ev = np.concatenate([sg.t0 + sg.profile.boundaries for sg in moving])
-        self.ev_next = np.asarray(prof.boundaries)[1:]  # its own start is u itself
+        self.ev_next = np.ascontiguousarray(np.asarray(prof.boundaries)[1:])  # its own start is u itself
+        self.chain = _chain(q0, moving, dq, prof) if _kernels is not None else None
 
     def _kinematics(self, t: np.ndarray, u: np.ndarray, position: bool = True):
         """q, qd, qdd (N, n) of the blend at times t (N,) [s], the next segment started at u (N,) [s]
         (q None unless ``position``)."""
         n = self.q0.size
+        if self.chain is not None:
+            t = np.ascontiguousarray(t, dtype=float)
+            N = t.size
+            q = np.empty((N, n)) if position else None
+            qd, qdd = np.empty((N, n)), np.empty((N, n))
+            _kernels.superpose(*self.chain, N, t, np.ascontiguousarray(u, dtype=float), q, qd, qdd)
+            return q, qd, qdd
         q = np.broadcast_to(self.q0, (t.size, n)).copy() if position else None
         qd = np.zeros((t.size, n))
         qdd = np.zeros((t.size, n))
@@ -618,6 +643,11 @@ class _BlendCheck:
         """Exact kinematic violation (J,) for trial starts (J,) [s] (−1 for an empty window)."""
         u = np.atleast_1d(np.asarray(starts, dtype=float))
         J, t_hi = u.size, self.t_hi
+        if self.chain is not None:
+            out = np.empty(J)
+            _kernels.blend_kinematic(*self.chain, self.ev, self.ev_next, np.ascontiguousarray(u), t_hi, self.vlim,
+                                     self.alim, self.margin, out)
+            return out
         # the window's corners: its ends and every phase boundary (clipped into it: repeats are harmless)
         T = np.concatenate([u[:, None], np.broadcast_to(self.ev, (J, self.ev.size)),
                             u[:, None] + self.ev_next[None, :], np.full((J, 1), t_hi)], axis=1)
@@ -708,6 +738,34 @@ class _BlendCheck:
         return smp.full[j]
 
 
+def _chain(q0: np.ndarray, moving: list[Segment], dq: np.ndarray, prof) -> tuple:
+    """The superposition of a blend as the compiled kernels take it: ``(bank, t0, dq, pidx, q0, S, n)``
+    with ``bank`` (P, 50) the profile records (T, distance, the 6 inner boundaries, the (6, 7) table of
+    :meth:`Profile._packed`), ``t0`` (S,) the segments' starts [s] (the next segment's, last, unused),
+    ``dq`` (S, n) their displacements [rad] and ``pidx`` (S, n) the record of each segment's axis (one
+    for every axis of a phase-synchronous profile, −1 for a still axis of a time-synchronized one)."""
+    n = q0.size
+    records: list = []
+    index: dict = {}
+
+    def record(p) -> int:
+        if p is None:
+            return -1
+        if id(p) not in index:
+            T, inner, table = p._packed()
+            index[id(p)] = len(records)
+            records.append(np.concatenate([[T, p.distance], inner, table.ravel()]))
+        return index[id(p)]
+
+    profiles = [sg.profile for sg in moving] + [prof]
+    pidx = np.array([[record(p.profiles[i]) for i in range(n)] if isinstance(p, TimeSyncProfile)
+                     else [record(p)] * n for p in profiles], dtype=np.int64)
+    t0 = np.array([sg.t0 for sg in moving] + [0.0])
+    dqs = np.ascontiguousarray(np.array([sg.dq for sg in moving] + [dq], dtype=float))
+    return (np.ascontiguousarray(np.array(records)), t0, dqs, pidx, np.ascontiguousarray(q0, dtype=float),
+            len(profiles), n)
+
+
 def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray, corner: np.ndarray) -> np.ndarray:
     """Largest value of each group of samples m(t), refined by the parabola through the group's best
     sample and its neighbours (never below the best sample): a continuous estimate of the true
@@ -796,6 +854,15 @@ class _LineRatio:
         self.memo_acc: dict[float, tuple[float, int]] = {}
         self.memo_time: dict[float, tuple[float, int]] = {}
         self.base = None
+        self.base_phases = None  # (Tj, Tc, Tv) of the unadapted profile (compiled path)
+        self.coulomb = np.ascontiguousarray(np.broadcast_to(self.coulomb, (n,)), dtype=float)
+        self.omega_s = np.ascontiguousarray(np.broadcast_to(self.omega_s, (n,)), dtype=float)
+
+    def _compiled(self, phases, il: float) -> tuple[float, int]:
+        """:meth:`_worst` of the profile with phases ``(Tj, Tc, Tv)``, stretched by 1/``il``, compiled."""
+        r, axis = _kernels.line_worst(self.table, self.K, self.n, self.coulomb, self.omega_s, self.J, *phases, il,
+                                      *self.m)
+        return (r, axis) if r >= self.end[0] else self.end
 
     def _samples(self, Tj: float, Tc: float, Tv: float) -> np.ndarray:
         """s, ṡ, s̈ (N, 3) at the phase-locked samples (end sample excluded) of the profile with
@@ -828,6 +895,11 @@ class _LineRatio:
     def acc(self, kappa: float) -> tuple[float, int]:
         """(worst ratio, axis) of ``double_s(1, V, A κ, J)``."""
         out = self.memo_acc.get(kappa)
+        if out is None and _kernels is not None:
+            phases = double_s_phases(1.0, self.V, self.A * kappa, self.J)[:3]
+            if kappa == 1.0:
+                self.base_phases = phases
+            out = self.memo_acc[kappa] = self._compiled(phases, 1.0)
         if out is None:
             Tj, Tc, Tv, _, _ = double_s_phases(1.0, self.V, self.A * kappa, self.J)
             S = self._samples(Tj, Tc, Tv)
@@ -858,6 +930,10 @@ class _LineRatio:
     def time(self, lam: float) -> tuple[float, int]:
         """(worst ratio, axis) of the base profile stretched in time by λ (``scaled_in_time``)."""
         out = self.memo_time.get(lam)
+        if out is None and _kernels is not None:
+            if self.base_phases is None:
+                self.acc(1.0)
+            out = self.memo_time[lam] = self._compiled(self.base_phases, 1.0 / lam)
         if out is None:
             if self.base is None:
                 self.acc(1.0)

@@ -1,0 +1,124 @@
+"""The planner's compiled inner loops (viaopt/planning/_kernels.c) against their NumPy twins, which
+stay the reference: bit for bit where the arithmetic is the same elementwise (the superposition of
+the blend and its exact kinematic check), to rounding where sums are reordered (the segments' torque
+ratio), and whole plans with and without them."""
+
+import numpy as np
+import pytest
+
+from viaopt.planning import ControllerPlanner, motion
+from viaopt.planning import controller as ctl
+from viaopt.planning.profiles import double_s
+from viaopt.robot import dynamics as dyn
+from viaopt.robot import load_robot
+
+KERNELS = ctl._kernels
+
+
+def test_comparison_kernels_are_built():
+    """The install compiles them (pyproject's ext-modules): every other test here compares them."""
+    assert KERNELS is not None, "viaopt.planning._kernels is missing: reinstall with a C compiler (make test does)"
+    assert ctl.kernels_enabled()
+
+
+def _random_chains(robot, paper, seed, per_trajectory=2):
+    traj, _ = paper
+    rng = np.random.default_rng(seed)
+    out = []
+    for qa, qb in traj.values():
+        qa = np.clip(qa, robot.q_min + 1e-6, robot.q_max - 1e-6)
+        qb = np.clip(qb, robot.q_min + 1e-6, robot.q_max - 1e-6)
+        for _ in range(per_trajectory):
+            vias = [np.clip(qa + (qb - qa) * f + rng.normal(0.0, 0.4, qa.size), robot.q_min + 1e-6,
+                            robot.q_max - 1e-6) for f in sorted(rng.uniform(0.2, 0.8, rng.integers(1, 3)))]
+            out.append((qa, [motion(v, vel=rng.uniform(40, 100), approximate=True, cptp=rng.uniform(20, 100))
+                             for v in vias] + [motion(qb, vel=rng.uniform(40, 100))]))
+    return out
+
+
+def _blend_checks(robot, chains, monkeypatch):
+    checks = []
+    init = ctl._BlendCheck.__init__
+
+    def keep(self, *a, **k):
+        init(self, *a, **k)
+        checks.append(self)
+
+    monkeypatch.setattr(ctl._BlendCheck, "__init__", keep)
+    for start, motions in chains:
+        ControllerPlanner().plan(robot, start, motions)
+    monkeypatch.setattr(ctl._BlendCheck, "__init__", init)
+    return checks
+
+
+@pytest.mark.parametrize("robot_name", ["kr210", "kr210t"])
+def test_comparison_compiled_blend_kinematics_against_numpy_bit_for_bit(paper, robot_name, monkeypatch):
+    """superpose (q, q̇, q̈ of the blend) and blend_kinematic (its exact kinematic violation) give the
+    NumPy path's numbers exactly, phase- and time-synchronous, at starts across and beyond the window."""
+    robot = load_robot(robot_name)
+    checks = _blend_checks(robot, _random_chains(robot, paper, 11, 3), monkeypatch)
+    assert len(checks) >= 12
+    rng = np.random.default_rng(5)
+    for c in checks:
+        assert c.chain is not None
+        lo = min(sg.t0 for sg in c.moving)
+        starts = np.concatenate([np.linspace(lo, c.t_hi + 0.01, 9), [c.t_hi]])
+        t = np.concatenate([rng.uniform(lo - 0.1, c.t_hi + 0.2, 300), c.ev, [lo, c.t_hi]])
+        u = rng.choice(starts, t.size)
+        compiled = c._kinematics(t, u), c.kinematic(starts)
+        chain, c.chain = c.chain, None
+        try:
+            reference = c._kinematics(t, u), c.kinematic(starts)
+        finally:
+            c.chain = chain
+        for got, ref in zip(compiled[0], reference[0]):
+            np.testing.assert_array_equal(got, ref)
+        np.testing.assert_array_equal(compiled[1], reference[1])
+        assert (compiled[1][:-1] > -1.0).any()  # not only empty windows
+
+
+@pytest.mark.parametrize("robot_name", ["kr210", "kr16"])
+def test_comparison_compiled_line_ratio_against_numpy(paper, robot_name, monkeypatch):
+    """line_worst (the segment's worst torque ratio over its phase-locked samples) against
+    _LineRatio's NumPy path, for acceleration scales and time stretches: to rounding, the same axis."""
+    robot = load_robot(robot_name)
+    traj, _ = paper
+    rng = np.random.default_rng(2)
+    for qa, qb in traj.values():
+        qa = np.clip(qa, robot.q_min + 1e-6, robot.q_max - 1e-6)
+        qb = np.clip(qb + rng.normal(0.0, 0.1, qa.size), robot.q_min + 1e-6, robot.q_max - 1e-6)
+        dq = qb - qa
+        adq = np.abs(dq)
+        V, A, J = (float((lim / adq).min()) for lim in (robot.v_max, robot.a_max, robot.j_max))
+        coeffs = dyn.line_coefficients(robot, qa, dq)
+        for temperature in (None, 60.0):
+            got = ctl._LineRatio(robot, dq, coeffs, V, A, J, 12, 40, temperature)
+            monkeypatch.setattr(ctl, "_kernels", None)
+            ref = ctl._LineRatio(robot, dq, coeffs, V, A, J, 12, 40, temperature)
+            kappas, lams = (1.0, 0.6, 0.2, 1e-3, 5.0), (1.0, 1.2, 3.0, 50.0)
+            expected = [ref.acc(k) for k in kappas] + [ref.time(lam) for lam in lams]
+            monkeypatch.setattr(ctl, "_kernels", KERNELS)
+            found = [got.acc(k) for k in kappas] + [got.time(lam) for lam in lams]
+            for (r, ax), (r_ref, ax_ref) in zip(found, expected):
+                assert r == pytest.approx(r_ref, rel=1e-12)
+                assert ax == ax_ref
+            assert double_s(1.0, V, A, J).duration > 0
+
+
+@pytest.mark.parametrize("robot_name", ["kr210", "kr16", "kr210t"])
+def test_comparison_plans_with_and_without_kernels(paper, robot_name, monkeypatch):
+    """Whole plans (torque adaptation, C_PTP blends) with the compiled loops and with the NumPy
+    fallback: the same motions, travel times within the blend search's tolerance (1e-6 of a blend's
+    range; the segments' torque ratios differ by rounding, which can move a root by that much)."""
+    robot = load_robot(robot_name)
+    for start, motions in _random_chains(robot, paper, 4):
+        a = ControllerPlanner().plan(robot, start, motions)
+        monkeypatch.setattr(ctl, "_kernels", None)
+        b = ControllerPlanner().plan(robot, start, motions)
+        monkeypatch.setattr(ctl, "_kernels", KERNELS)
+        assert a.duration == pytest.approx(b.duration, abs=5e-6)
+        for x, y in zip(a.motions, b.motions):
+            assert (x.adaptation, x.limiting_axis) == (y.adaptation, y.limiting_axis)
+            assert x.torque_scale == pytest.approx(y.torque_scale, rel=1e-9)
+            assert x.time_scale == pytest.approx(y.time_scale, rel=1e-9)
+            assert x.blend_overlap_s == pytest.approx(y.blend_overlap_s, abs=5e-6)

@@ -1,0 +1,350 @@
+/* Compiled inner loops of the controller emulation (viaopt.planning.controller).
+ *
+ * Every function here has a NumPy twin in controller.py / profiles.py that stays the reference
+ * (and the fallback where this module was not built); tests/test_kernels.py compares them.
+ *
+ *   superpose       q, q̇, q̈ of superposed double-S segments at sample times (bit for bit
+ *                   the arithmetic of Profile.at / _phase_polynomials and _BlendCheck._kinematics)
+ *   blend_kinematic the exact kinematic violation of a C_PTP blend per trial start
+ *                   (_BlendCheck.kinematic, bit for bit)
+ *   line_worst      the worst torque ratio of one straight-line segment for a double-S profile
+ *                   (_LineRatio.acc / .time; equal up to the order of a few sums)
+ *
+ * Arrays arrive as C-contiguous float64 (int64 for indices) buffers; outputs are written into
+ * buffers the caller allocated.  No NumPy headers: the buffer protocol only.  Built without
+ * floating-point contraction (setup: -ffp-contract=off) so that every + and * rounds as NumPy's do.
+ *
+ * A profile record is 50 doubles: T, distance, the 6 inner phase boundaries, then the 6 x 7 table
+ * of Profile._packed (rows: phase start time, jerk, a0, v0, p0, a0/2; columns: the 7 phases).
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <string.h>
+
+#define PROF_LEN 50
+
+/* Position, velocity, acceleration of one profile record at local time t (Profile.at). */
+static inline void prof_eval(const double *pr, double t, double *p, double *v, double *a)
+{
+    const double T = pr[0];
+    if (t > 0.0 && t < T) {
+        const double *inner = pr + 2;
+        int k = 0;
+        while (k < 6 && inner[k] <= t) k++; /* searchsorted(inner, t, side="right") */
+        const double *tab = pr + 8;
+        const double t0 = tab[k], jj = tab[7 + k], ak = tab[14 + k], vk = tab[21 + k], pk = tab[28 + k],
+                     hak = tab[35 + k];
+        const double tau = t - t0;
+        const double jt = jj * tau;
+        *a = ak + jt;
+        *v = vk + tau * (ak + 0.5 * jt);
+        *p = pk + tau * (vk + tau * (hak + jt / 6.0));
+    } else {
+        *p = (t >= T) ? pr[1] : 0.0;
+        *v = 0.0;
+        *a = 0.0;
+    }
+}
+
+typedef struct {
+    const double *bank;     /* (P, 50) profile records */
+    Py_ssize_t S, n;        /* segments (the last is the next one, started at u), axes */
+    const double *t0;       /* (S,) segment start times [s] (the last entry unused) */
+    const double *dq;       /* (S, n) segment displacements [rad] */
+    const long long *pidx;  /* (S, n) profile record of segment s, axis i; -1: still axis */
+    const double *q0;       /* (n,) */
+} chain_t;
+
+/* q (may be NULL), qd, qdd (n,) of the superposition at time t, the last segment started at u. */
+static void superpose_one(const chain_t *c, double t, double u, double *q, double *qd, double *qdd)
+{
+    const Py_ssize_t n = c->n;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        if (q) q[i] = c->q0[i];
+        qd[i] = 0.0;
+        qdd[i] = 0.0;
+    }
+    for (Py_ssize_t s = 0; s < c->S; s++) {
+        const double local = t - (s == c->S - 1 ? u : c->t0[s]);
+        const long long *pi = c->pidx + s * n;
+        const double *dq = c->dq + s * n;
+        long long last = -2;
+        double p = 0.0, v = 0.0, a = 0.0;
+        for (Py_ssize_t i = 0; i < n; i++) {
+            if (pi[i] != last) {
+                last = pi[i];
+                if (last < 0) {
+                    p = v = a = 0.0;
+                } else {
+                    prof_eval(c->bank + last * PROF_LEN, local, &p, &v, &a);
+                }
+            }
+            if (q) q[i] += p * dq[i];
+            qd[i] += v * dq[i];
+            qdd[i] += a * dq[i];
+        }
+    }
+}
+
+/* ---------------------------------------------------------------- argument plumbing */
+
+typedef struct {
+    Py_buffer b[16];
+    int k;
+} bufs_t;
+
+static void release_all(bufs_t *bs)
+{
+    for (int i = 0; i < bs->k; i++) PyBuffer_Release(&bs->b[i]);
+    bs->k = 0;
+}
+
+/* Borrow a C-contiguous buffer of `count` items of `itemsize` bytes (count < 0: any count). */
+static void *borrow(bufs_t *bs, PyObject *obj, int writable, Py_ssize_t itemsize, Py_ssize_t count,
+                    const char *what)
+{
+    Py_buffer *b = &bs->b[bs->k];
+    int flags = PyBUF_C_CONTIGUOUS | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, b, flags) < 0) return NULL;
+    bs->k++;
+    if (b->itemsize != itemsize || (count >= 0 && b->len != count * itemsize) || b->len % itemsize) {
+        PyErr_Format(PyExc_ValueError, "_kernels: %s has %zd bytes of item size %zd, expected %zd items of %zd",
+                     what, b->len, b->itemsize, count, itemsize);
+        return NULL;
+    }
+    return b->buf;
+}
+
+static int chain_from(bufs_t *bs, chain_t *c, PyObject *bank, PyObject *t0, PyObject *dq, PyObject *pidx,
+                      PyObject *q0, Py_ssize_t S, Py_ssize_t n)
+{
+    c->S = S;
+    c->n = n;
+    if (!(c->bank = borrow(bs, bank, 0, 8, -1, "bank"))) return -1;
+    Py_ssize_t P = bs->b[bs->k - 1].len / (8 * PROF_LEN);
+    if (!(c->t0 = borrow(bs, t0, 0, 8, S, "t0"))) return -1;
+    if (!(c->dq = borrow(bs, dq, 0, 8, S * n, "dq"))) return -1;
+    if (!(c->pidx = borrow(bs, pidx, 0, 8, S * n, "pidx"))) return -1;
+    if (!(c->q0 = borrow(bs, q0, 0, 8, n, "q0"))) return -1;
+    for (Py_ssize_t k = 0; k < S * n; k++) {
+        if (c->pidx[k] >= P) {
+            PyErr_SetString(PyExc_ValueError, "_kernels: profile index out of the bank");
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* ---------------------------------------------------------------- superpose */
+
+static PyObject *superpose(PyObject *self, PyObject *args)
+{
+    PyObject *bank, *t0, *dq, *pidx, *q0, *t, *u, *q, *qd, *qdd;
+    Py_ssize_t S, n, N;
+    if (!PyArg_ParseTuple(args, "OOOOOnnnOOOOO", &bank, &t0, &dq, &pidx, &q0, &S, &n, &N, &t, &u, &q, &qd, &qdd))
+        return NULL;
+    bufs_t bs = {.k = 0};
+    chain_t c;
+    const double *tt, *uu;
+    double *qq = NULL, *vv, *aa;
+    if (chain_from(&bs, &c, bank, t0, dq, pidx, q0, S, n) < 0) goto fail;
+    if (!(tt = borrow(&bs, t, 0, 8, N, "t")) || !(uu = borrow(&bs, u, 0, 8, N, "u"))) goto fail;
+    if (q != Py_None && !(qq = borrow(&bs, q, 1, 8, N * n, "q"))) goto fail;
+    if (!(vv = borrow(&bs, qd, 1, 8, N * n, "qd")) || !(aa = borrow(&bs, qdd, 1, 8, N * n, "qdd"))) goto fail;
+    for (Py_ssize_t k = 0; k < N; k++)
+        superpose_one(&c, tt[k], uu[k], qq ? qq + k * n : NULL, vv + k * n, aa + k * n);
+    release_all(&bs);
+    Py_RETURN_NONE;
+fail:
+    release_all(&bs);
+    return NULL;
+}
+
+/* ---------------------------------------------------------------- blend_kinematic */
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* NaN-propagating maximum, as np.maximum / ndarray.max */
+static inline double nmax(double m, double x) { return (x > m || isnan(x)) && !isnan(m) ? x : m; }
+
+static PyObject *blend_kinematic(PyObject *self, PyObject *args)
+{
+    PyObject *bank, *t0, *dq, *pidx, *q0, *ev, *ev_next, *starts, *vlim, *alim, *out;
+    Py_ssize_t S, n;
+    double t_hi, margin;
+    if (!PyArg_ParseTuple(args, "OOOOOnnOOOdOOdO", &bank, &t0, &dq, &pidx, &q0, &S, &n, &ev, &ev_next, &starts,
+                          &t_hi, &vlim, &alim, &margin, &out))
+        return NULL;
+    bufs_t bs = {.k = 0};
+    chain_t c;
+    const double *E, *F, *U, *VL, *AL = NULL;
+    double *O, *T = NULL, *qd = NULL, *qdd = NULL;
+    Py_ssize_t nE, nF, J;
+    if (chain_from(&bs, &c, bank, t0, dq, pidx, q0, S, n) < 0) goto fail;
+    if (!(E = borrow(&bs, ev, 0, 8, -1, "ev"))) goto fail;
+    nE = bs.b[bs.k - 1].len / 8;
+    if (!(F = borrow(&bs, ev_next, 0, 8, -1, "ev_next"))) goto fail;
+    nF = bs.b[bs.k - 1].len / 8;
+    if (!(U = borrow(&bs, starts, 0, 8, -1, "starts"))) goto fail;
+    J = bs.b[bs.k - 1].len / 8;
+    if (!(VL = borrow(&bs, vlim, 0, 8, n, "vlim"))) goto fail;
+    if (alim != Py_None && !(AL = borrow(&bs, alim, 0, 8, n, "alim"))) goto fail;
+    if (!(O = borrow(&bs, out, 1, 8, J, "out"))) goto fail;
+    const Py_ssize_t K = nE + nF + 2;
+    T = malloc(sizeof(double) * K);
+    qd = malloc(sizeof(double) * K * n);
+    qdd = malloc(sizeof(double) * K * n);
+    if (!T || !qd || !qdd) {
+        PyErr_NoMemory();
+        goto fail;
+    }
+    for (Py_ssize_t j = 0; j < J; j++) {
+        const double u = U[j];
+        Py_ssize_t m = 0;
+        T[m++] = u;
+        for (Py_ssize_t e = 0; e < nE; e++) T[m++] = E[e];
+        for (Py_ssize_t e = 0; e < nF; e++) T[m++] = u + F[e];
+        T[m++] = t_hi;
+        for (Py_ssize_t k = 0; k < K; k++) T[k] = fmin(fmax(T[k], u), t_hi); /* np.clip(T, u, t_hi) */
+        qsort(T, K, sizeof(double), cmp_double);
+        for (Py_ssize_t k = 0; k < K; k++) superpose_one(&c, T[k], u, NULL, qd + k * n, qdd + k * n);
+        double mv = -INFINITY, mi = -INFINITY, ma = -INFINITY;
+        for (Py_ssize_t k = 0; k < K; k++) {
+            for (Py_ssize_t i = 0; i < n; i++) {
+                mv = nmax(mv, fabs(qd[k * n + i]) / VL[i]);
+                if (AL) ma = nmax(ma, fabs(qdd[k * n + i]) / AL[i]);
+                if (k + 1 < K) {
+                    const double a0 = qdd[k * n + i], a1 = qdd[(k + 1) * n + i];
+                    double vin = 0.0;
+                    if (a0 * a1 < 0.0) {
+                        const double tau = (T[k + 1] - T[k]) * a0 / (a0 - a1);
+                        vin = fabs(qd[k * n + i] + 0.5 * a0 * tau);
+                    }
+                    mi = nmax(mi, vin / VL[i]);
+                }
+            }
+        }
+        double r = nmax(mv, mi);
+        if (AL) r = nmax(r, ma);
+        O[j] = (u < t_hi) ? r / margin - 1.0 : -1.0;
+    }
+    free(T);
+    free(qd);
+    free(qdd);
+    release_all(&bs);
+    Py_RETURN_NONE;
+fail:
+    free(T);
+    free(qd);
+    free(qdd);
+    release_all(&bs);
+    return NULL;
+}
+
+/* ---------------------------------------------------------------- line_worst */
+
+static PyObject *line_worst(PyObject *self, PyObject *args)
+{
+    PyObject *table, *coulomb, *omega;
+    Py_ssize_t K, n;
+    double Jk, Tj, Tc, Tv, il;
+    int m_short, m_long;
+    if (!PyArg_ParseTuple(args, "OnnOOdddddii", &table, &K, &n, &coulomb, &omega, &Jk, &Tj, &Tc, &Tv, &il,
+                          &m_short, &m_long))
+        return NULL;
+    if (K < 2 || n < 1 || m_short < 1 || m_long < 1) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.line_worst: bad sizes");
+        return NULL;
+    }
+    bufs_t bs = {.k = 0};
+    const double *tab, *fc, *om;
+    if (!(tab = borrow(&bs, table, 0, 8, (K - 1) * 16 * 2 * n, "table")) ||
+        !(fc = borrow(&bs, coulomb, 0, 8, n, "coulomb")) || !(om = borrow(&bs, omega, 0, 8, n, "omega_s"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    const double d[7] = {Tj, Tc, Tj, Tv, Tj, Tc, Tj};
+    const double js[7] = {Jk, 0.0, -Jk, 0.0, -Jk, 0.0, Jk};
+    const int plateau = Tc > 0.0, cruise = Tv > 0.0;
+    const double il2 = il * il;
+    double best = -INFINITY;
+    Py_ssize_t best_col = 0;
+    double p = 0.0, v = 0.0, a = 0.0;
+    double y[64];
+    if (2 * n > 64) {
+        release_all(&bs);
+        PyErr_SetString(PyExc_ValueError, "_kernels.line_worst: at most 32 axes");
+        return NULL;
+    }
+    for (int k = 0; k < 7; k++) {
+        const double T = d[k], jk = js[k];
+        const int keep = (k % 2 == 0) || (k == 3 && cruise) || ((k == 1 || k == 5) && plateau);
+        if (keep) {
+            const int cnt = (k == 1 || k == 3 || k == 5) ? m_long : m_short;
+            /* the phase's s, ṡ, s̈ as polynomials in the phase fraction (as _LineRatio._samples) */
+            const double cs[4] = {p, v * T, a * T * T / 2, jk * pow(T, 3.0) / 6};
+            const double cv[3] = {v, a * T, jk * T * T / 2};
+            const double ca[2] = {a, jk * T};
+            for (int c = 0; c < cnt; c++) {
+                const double f = (double)c / cnt, f2 = f * f, f3 = f2 * f;
+                const double s = cs[0] + cs[1] * f + cs[2] * f2 + cs[3] * f3;
+                const double sd = cv[0] + cv[1] * f + cv[2] * f2;
+                const double sdd = ca[0] + ca[1] * f;
+                const double x = s * (double)(K - 1);
+                Py_ssize_t i = (Py_ssize_t)x;
+                if (i > K - 2) i = K - 2;
+                const double t = x - (double)i;
+                const double tp[4] = {1.0, t, t * t, t * t * t};
+                const double sdl = sd * il;
+                const double mm[4] = {sdd * il2, sd * sd * il2, 1.0, sdl};
+                const double *tb = tab + i * 16 * 2 * n;
+                for (Py_ssize_t o = 0; o < 2 * n; o++) y[o] = 0.0;
+                for (int pw = 0; pw < 4; pw++) {
+                    for (int q = 0; q < 4; q++) {
+                        const double w = tp[pw] * mm[q];
+                        const double *row = tb + (pw * 4 + q) * 2 * n;
+                        for (Py_ssize_t o = 0; o < 2 * n; o++) y[o] += w * row[o];
+                    }
+                }
+                for (Py_ssize_t o = 0; o < n; o++) {
+                    const double x = sdl * om[o]; /* tanh is ±1 to the last bit beyond |x| = 22 */
+                    y[n + o] += fc[o] * (x > 22.0 ? 1.0 : x < -22.0 ? -1.0 : tanh(x));
+                }
+                for (Py_ssize_t o = 0; o < 2 * n; o++) {
+                    const double r = fabs(y[o]);
+                    if (r > best) {
+                        best = r;
+                        best_col = o;
+                    }
+                }
+            }
+        }
+        p = p + v * T + a * T * T / 2 + jk * pow(T, 3.0) / 6;
+        v = v + a * T + jk * T * T / 2;
+        a = a + jk * T;
+    }
+    release_all(&bs);
+    return Py_BuildValue("(dn)", best, best_col % n);
+}
+
+static PyMethodDef methods[] = {
+    {"superpose", superpose, METH_VARARGS,
+     "superpose(bank, t0, dq, pidx, q0, S, n, N, t, u, q, qd, qdd): q (or None), qd, qdd (N, n) of the "
+     "superposed segments at times t (N,) [s], the last segment started at u (N,) [s]."},
+    {"blend_kinematic", blend_kinematic, METH_VARARGS,
+     "blend_kinematic(bank, t0, dq, pidx, q0, S, n, ev, ev_next, starts, t_hi, vlim, alim, margin, out): "
+     "the exact kinematic violation (J,) of a blend per trial start, written into out."},
+    {"line_worst", line_worst, METH_VARARGS,
+     "line_worst(table, K, n, coulomb, omega_s, J, Tj, Tc, Tv, il, m_short, m_long): (worst ratio, axis) "
+     "of a straight-line segment's phase-locked samples, the profile stretched in time by 1/il."},
+    {NULL, NULL, 0, NULL}};
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernels",
+                                    "Compiled inner loops of the controller emulation.", -1, methods};
+
+PyMODINIT_FUNC PyInit__kernels(void) { return PyModule_Create(&module); }
