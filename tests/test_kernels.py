@@ -59,22 +59,30 @@ def test_comparison_compiled_blend_kinematics_against_numpy_bit_for_bit(paper, r
     checks = _blend_checks(robot, _random_chains(robot, paper, 11, 3), monkeypatch)
     assert len(checks) >= 12
     rng = np.random.default_rng(5)
+    sampled = 0
     for c in checks:
         assert c.chain is not None
         lo = min(sg.t0 for sg in c.moving)
         starts = np.concatenate([np.linspace(lo, c.t_hi + 0.01, 9), [c.t_hi]])
         t = np.concatenate([rng.uniform(lo - 0.1, c.t_hi + 0.2, 300), c.ev, [lo, c.t_hi]])
         u = rng.choice(starts, t.size)
-        compiled = c._kinematics(t, u), c.kinematic(starts)
+        compiled = c._kinematics(t, u), c.kinematic(starts), c.samples(starts)
         chain, c.chain = c.chain, None
         try:
-            reference = c._kinematics(t, u), c.kinematic(starts)
+            reference = c._kinematics(t, u), c.kinematic(starts), c.samples(starts)
         finally:
             c.chain = chain
         for got, ref in zip(compiled[0], reference[0]):
             np.testing.assert_array_equal(got, ref)
         np.testing.assert_array_equal(compiled[1], reference[1])
         assert (compiled[1][:-1] > -1.0).any()  # not only empty windows
+        got, ref = compiled[2], reference[2]
+        for field in ("t", "q", "qd", "qdd", "corner", "first", "stop", "kinematic"):
+            np.testing.assert_array_equal(getattr(got, field), getattr(ref, field), err_msg=field)
+        sampled += got.t.size
+        for j in range(starts.size):
+            assert c.violation(got, j) == c.violation(ref, j)
+    assert sampled > 1000  # torque samples were compared (most blends have kinematically admissible starts)
 
 
 @pytest.mark.parametrize("robot_name", ["kr210", "kr16"])

@@ -246,6 +246,191 @@ fail:
     return NULL;
 }
 
+/* ---------------------------------------------------------------- blend_samples */
+
+typedef struct {
+    double t;
+    Py_ssize_t g;     /* trial start */
+    Py_ssize_t rank;  /* tie-break: the NumPy path's concatenation order */
+    char corner;
+} smp_t;
+
+static int cmp_smp(const void *a, const void *b)
+{
+    const smp_t *x = a, *y = b;
+    if (x->g != y->g) return (x->g > y->g) - (x->g < y->g);
+    if (x->t != y->t) return (x->t > y->t) - (x->t < y->t);
+    return (x->rank > y->rank) - (x->rank < y->rank);
+}
+
+typedef struct {
+    smp_t *v;
+    Py_ssize_t size, cap;
+} smpvec_t;
+
+static int push(smpvec_t *s, double t, Py_ssize_t g, Py_ssize_t rank, char corner)
+{
+    if (s->size == s->cap) {
+        Py_ssize_t cap = s->cap ? 2 * s->cap : 256;
+        smp_t *v = realloc(s->v, sizeof(smp_t) * cap);
+        if (!v) return -1;
+        s->v = v;
+        s->cap = cap;
+    }
+    s->v[s->size++] = (smp_t){t, g, rank, corner};
+    return 0;
+}
+
+static inline int opposite(double a, double b) { return (a > 0.0 && b < 0.0) || (a < 0.0 && b > 0.0); }
+
+static const double FLIP_OFFSETS_S[7] = {0.0, 5e-4, 1e-3, 2e-3, 3e-3, 5e-3, 8e-3};
+
+static PyObject *blend_samples(PyObject *self, PyObject *args)
+{
+    PyObject *bank, *t0, *dq, *pidx, *q0, *ev, *ev_next, *starts, *sampled_obj;
+    Py_ssize_t S, n;
+    double t_hi, spacing;
+    if (!PyArg_ParseTuple(args, "OOOOOnnOOOOdd", &bank, &t0, &dq, &pidx, &q0, &S, &n, &ev, &ev_next, &starts,
+                          &sampled_obj, &t_hi, &spacing))
+        return NULL;
+    bufs_t bs = {.k = 0};
+    chain_t c;
+    const double *E, *F, *U;
+    const unsigned char *live;
+    Py_ssize_t nE, nF, J;
+    smpvec_t base = {0}, extra = {0};
+    double *kq = NULL, *kv = NULL, *ka = NULL;
+    PyObject *result = NULL;
+    if (chain_from(&bs, &c, bank, t0, dq, pidx, q0, S, n) < 0) goto done;
+    if (!(E = borrow(&bs, ev, 0, 8, -1, "ev"))) goto done;
+    nE = bs.b[bs.k - 1].len / 8;
+    if (!(F = borrow(&bs, ev_next, 0, 8, -1, "ev_next"))) goto done;
+    nF = bs.b[bs.k - 1].len / 8;
+    if (!(U = borrow(&bs, starts, 0, 8, -1, "starts"))) goto done;
+    J = bs.b[bs.k - 1].len / 8;
+    if (!(live = borrow(&bs, sampled_obj, 0, 1, J, "sampled"))) goto done;
+    if (!(spacing > 0.0)) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.blend_samples: spacing must be > 0");
+        goto done;
+    }
+    /* the base samples, ranked in the NumPy path's concatenation order: the starts, the grid, the
+       earlier segments' boundaries, the next segment's boundaries (each start-major) */
+    Py_ssize_t n_max = 0;
+    for (Py_ssize_t j = 0; j < J; j++) {
+        if (!live[j]) continue;
+        Py_ssize_t ng = (Py_ssize_t)floor((t_hi - U[j]) / spacing * (1.0 - 1e-12)) + 1;
+        if (ng > n_max) n_max = ng;
+    }
+    const Py_ssize_t R1 = J, R2 = R1 + J * n_max, R3 = R2 + J * nE;
+    for (Py_ssize_t j = 0; j < J; j++) {
+        if (!live[j]) continue;
+        const double u = U[j];
+        Py_ssize_t ng = (Py_ssize_t)floor((t_hi - u) / spacing * (1.0 - 1e-12)) + 1;
+        int err = push(&base, u, j, j, 1);
+        for (Py_ssize_t k = 0; k < ng && !err; k++) err = push(&base, t_hi - spacing * (double)k, j, R1 + j * n_max + k, 0);
+        for (Py_ssize_t e = 0; e < nE && !err; e++)
+            if (E[e] > u && E[e] < t_hi) err = push(&base, E[e], j, R2 + j * nE + e, 1);
+        for (Py_ssize_t e = 0; e < nF && !err; e++) {
+            const double te = u + F[e];
+            if (te > u && te < t_hi) err = push(&base, te, j, R3 + j * nF + e, 1);
+        }
+        if (err) {
+            PyErr_NoMemory();
+            goto done;
+        }
+    }
+    qsort(base.v, base.size, sizeof(smp_t), cmp_smp);
+    const Py_ssize_t N0 = base.size;
+    kq = malloc(sizeof(double) * (N0 ? N0 : 1) * n);
+    kv = malloc(sizeof(double) * (N0 ? N0 : 1) * n);
+    ka = malloc(sizeof(double) * (N0 ? N0 : 1) * n);
+    if (!kq || !kv || !ka) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    for (Py_ssize_t k = 0; k < N0; k++)
+        superpose_one(&c, base.v[k].t, U[base.v[k].g], kq + k * n, kv + k * n, ka + k * n);
+    /* extra samples: the acceleration zeros (velocity peaks), then the Coulomb flips after a velocity
+       reversal, each in (sample, axis) order; ranked after every base sample */
+    Py_ssize_t rank = R3 + J * nF; /* past every base rank */
+    for (int pass = 0; pass < 2; pass++) {
+        const double *y = pass == 0 ? ka : kv;
+        for (Py_ssize_t k = 0; k + 1 < N0; k++) {
+            if (base.v[k].g != base.v[k + 1].g) continue;
+            for (Py_ssize_t i = 0; i < n; i++) {
+                const double y0 = y[k * n + i], y1 = y[(k + 1) * n + i];
+                if (!opposite(y0, y1)) continue;
+                const double tk = base.v[k].t, tz = tk + (base.v[k + 1].t - tk) * y0 / (y0 - y1);
+                const Py_ssize_t g = base.v[k].g;
+                const double u = U[g];
+                for (int m = 0; m < (pass == 0 ? 1 : 7); m++) {
+                    const double te = pass == 0 ? tz : tz + FLIP_OFFSETS_S[m];
+                    if (te > u && te < t_hi && push(&extra, te, g, rank, 0)) {
+                        PyErr_NoMemory();
+                        goto done;
+                    }
+                    rank++;
+                }
+            }
+        }
+    }
+    /* merge (both sorted by start, time, rank; base ranks precede extra ranks) */
+    const Py_ssize_t N1 = extra.size;
+    qsort(extra.v, N1, sizeof(smp_t), cmp_smp);
+    const Py_ssize_t N = N0 + N1;
+    PyObject *bt = PyByteArray_FromStringAndSize(NULL, 8 * N), *bg = PyByteArray_FromStringAndSize(NULL, 8 * N),
+             *bc = PyByteArray_FromStringAndSize(NULL, N), *bq = PyByteArray_FromStringAndSize(NULL, 8 * N * n),
+             *bv = PyByteArray_FromStringAndSize(NULL, 8 * N * n), *ba = PyByteArray_FromStringAndSize(NULL, 8 * N * n),
+             *bf = PyByteArray_FromStringAndSize(NULL, 8 * J), *bs_ = PyByteArray_FromStringAndSize(NULL, 8 * J);
+    if (!bt || !bg || !bc || !bq || !bv || !ba || !bf || !bs_) {
+        Py_XDECREF(bt); Py_XDECREF(bg); Py_XDECREF(bc); Py_XDECREF(bq);
+        Py_XDECREF(bv); Py_XDECREF(ba); Py_XDECREF(bf); Py_XDECREF(bs_);
+        goto done;
+    }
+    double *ot = (double *)PyByteArray_AS_STRING(bt), *oq = (double *)PyByteArray_AS_STRING(bq),
+           *ov = (double *)PyByteArray_AS_STRING(bv), *oa = (double *)PyByteArray_AS_STRING(ba);
+    long long *og = (long long *)PyByteArray_AS_STRING(bg), *of = (long long *)PyByteArray_AS_STRING(bf),
+              *os = (long long *)PyByteArray_AS_STRING(bs_);
+    char *oc = PyByteArray_AS_STRING(bc);
+    Py_ssize_t a = 0, b = 0;
+    for (Py_ssize_t k = 0; k < N; k++) {
+        const int take_base = b >= N1 || (a < N0 && cmp_smp(&base.v[a], &extra.v[b]) < 0);
+        const smp_t *sm = take_base ? &base.v[a] : &extra.v[b];
+        ot[k] = sm->t;
+        og[k] = sm->g;
+        oc[k] = sm->corner;
+        if (take_base) {
+            memcpy(oq + k * n, kq + a * n, 8 * n);
+            memcpy(ov + k * n, kv + a * n, 8 * n);
+            memcpy(oa + k * n, ka + a * n, 8 * n);
+            a++;
+        } else {
+            superpose_one(&c, sm->t, U[sm->g], oq + k * n, ov + k * n, oa + k * n);
+            b++;
+        }
+    }
+    for (Py_ssize_t j = 0; j < J; j++) of[j] = os[j] = 0;
+    {   /* first / stop of each start (searchsorted left / right on the sorted starts) */
+        Py_ssize_t k = 0;
+        for (Py_ssize_t j = 0; j < J; j++) {
+            while (k < N && og[k] < j) k++;
+            of[j] = k;
+            Py_ssize_t e = k;
+            while (e < N && og[e] == j) e++;
+            os[j] = e;
+        }
+    }
+    result = Py_BuildValue("(nNNNNNNNN)", N, bt, bg, bc, bq, bv, ba, bf, bs_);
+done:
+    free(base.v);
+    free(extra.v);
+    free(kq);
+    free(kv);
+    free(ka);
+    release_all(&bs);
+    return result;
+}
+
 /* ---------------------------------------------------------------- line_worst */
 
 static PyObject *line_worst(PyObject *self, PyObject *args)
@@ -339,6 +524,10 @@ static PyMethodDef methods[] = {
     {"blend_kinematic", blend_kinematic, METH_VARARGS,
      "blend_kinematic(bank, t0, dq, pidx, q0, S, n, ev, ev_next, starts, t_hi, vlim, alim, margin, out): "
      "the exact kinematic violation (J,) of a blend per trial start, written into out."},
+    {"blend_samples", blend_samples, METH_VARARGS,
+     "blend_samples(bank, t0, dq, pidx, q0, S, n, ev, ev_next, starts, sampled, t_hi, spacing): the torque "
+     "samples of a blend's trial starts (_BlendCheck.samples): (N, t, g, corner, q, qd, qdd, first, stop) as "
+     "bytearrays."},
     {"line_worst", line_worst, METH_VARARGS,
      "line_worst(table, K, n, coulomb, omega_s, J, Tj, Tc, Tv, il, m_short, m_long): (worst ratio, axis) "
      "of a straight-line segment's phase-locked samples, the profile stretched in time by 1/il."},

@@ -513,48 +513,86 @@ def _bisect(signs, bad: float, good: float, xtol: float, levels_per_pass: int = 
 def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: float, levels: int,
             beyond: tuple[float, float] | None = None) -> float:
     """The admissible end of a bracket [bad, good] (either order) within ``xtol`` of a crossing:
-    bisection ``levels`` levels a pass plus two probes around an estimate of the crossing.
+    bisection ``levels`` levels a pass plus probes around an estimate of the crossing.
 
     ``values(xs)`` returns the violations (J,) at points xs (J,) (> 0 violates); ``f_bad`` > 0 and
     ``f_good`` ≤ 0 are those at the ends.  Each pass evaluates, in one call, the 2^L − 1 points that
-    split the bracket into equal parts and an estimate of the crossing ± d (d a 4096 · 2^L-th of the
-    bracket, at least xtol / 2).  The estimate extrapolates the violating side's last two points
-    linearly to zero (a blend's violation typically rises linearly on that side while the admissible
-    side may be flat, at a motion's own limit, where false position would stall); where that falls
-    outside the bracket, it is the bracket's false-position point.  The new bracket is the last sign
-    change before the good end among all the points (the top crossing they resolve), so it shrinks by
-    at least 2^L a pass, and to 2 d where the estimate is good.  A NaN counts as admissible, as in
-    :func:`_bisect`.  ``beyond``: (point, violation) of a violating point beyond the bad end, if known
-    (the first pass's extrapolation).
+    split the bracket into equal parts and an estimate of the crossing ± d, ± 32 d and ± 1024 d (d a
+    4096 · 2^L-th of the bracket, at least xtol / 2; the probes inside the bracket).  The estimate
+    extrapolates the violating side to zero: by the parabola through its last three points where
+    there are three, else by the line through its last two (a blend's violation typically rises
+    smoothly on that side while the admissible side may be flat, at a motion's own limit, where false
+    position would stall); where that falls outside the bracket, it is the bracket's false-position
+    point.  The new bracket is the last sign change before the good end among all the points (the top
+    crossing they resolve), so it shrinks by at least 2^L a pass, and to 2 d where the estimate is
+    good.  A NaN counts as admissible, as in :func:`_bisect`.  ``beyond``: (point, violation) of a
+    violating point beyond the bad end, if known (the first pass's extrapolation).
     """
     if levels < 1:
         raise ValueError(f"_refine needs at least one bisection level a pass, got {levels}")
-    # the violating point beyond the bad end (from the last pass)
-    x_prev, f_prev = beyond if beyond is not None and beyond[1] > 0.0 else (None, None)
+    # violating points beyond the bad end, nearest first (from the last pass)
+    side = [beyond] if beyond is not None and beyond[1] > 0.0 else []
     while abs(good - bad) > xtol:
         w = good - bad
         n = 2**levels
         while n > 2 and abs(w) / n < xtol:
             n //= 2
         xs = bad + w * (np.arange(1, n) / n)
-        estimates = []
-        if x_prev is not None and np.isfinite(f_prev) and f_prev > f_bad > 0.0:  # the violating side extrapolated
-            estimates.append(bad + (bad - x_prev) * (f_bad / (f_prev - f_bad)))
+        estimates = _crossing_estimates(bad, f_bad, side)
         if f_bad > 0.0 >= f_good and np.isfinite(f_bad) and np.isfinite(f_good):  # false position
             estimates.append(bad + w * (f_bad / (f_bad - f_good)))
-        if estimates:
-            r = estimates[0] if len(estimates) == 1 or _inside(estimates[0], bad, w) else estimates[1]
+        inside = [r for r in estimates if _inside(r, bad, w)]
+        if inside or estimates:
+            r = inside[0] if inside else estimates[-1]
             d = max(0.5 * xtol, abs(w) / (n * 4096.0)) * np.sign(w)
-            probes = np.array([r - d, r + d])
+            probes = r + d * _PROBE_OFFSETS
             xs = np.concatenate([xs, probes[_inside(probes, bad, w)]])
         fx = np.asarray(values(xs), dtype=float)
         order = np.argsort((xs - bad) / w, kind="stable")
         pos = np.concatenate([[bad], xs[order], [good]])
         val = np.concatenate([[f_bad], fx[order], [f_good]])
         j = int(np.flatnonzero(val > 0.0)[-1])  # the last violating point; every point after it holds
-        x_prev, f_prev = (pos[j - 1], val[j - 1]) if j > 0 and val[j - 1] > 0.0 else (None, None)
+        # the violating run before it, nearest first, continued by the old side points beyond the bad end
+        run = []
+        for i in range(j - 1, -1, -1):
+            if not val[i] > 0.0 or len(run) == 2:
+                break
+            run.append((pos[i], val[i]))
+        if len(run) < 2 and j - len(run) == 0:
+            run += side[:2 - len(run)]
+        side = run
         bad, f_bad, good, f_good = pos[j], val[j], pos[j + 1], val[j + 1]
     return float(good)
+
+
+#: Probe offsets around the estimated crossing, in units of d (:func:`_refine`).
+_PROBE_OFFSETS = np.array([-1024.0, -32.0, -1.0, 1.0, 32.0, 1024.0])
+
+
+def _crossing_estimates(x0: float, f0: float, side: list) -> list:
+    """Zeros of the violating side extrapolated from (x0, f0) and the points ``side`` beyond it
+    (nearest first): the parabola's through three, the line's through two (each where it exists and
+    lies on the far side of x0 from them)."""
+    out: list = []
+    if not (f0 > 0.0 and np.isfinite(f0)) or not side:
+        return out
+    x1, f1 = side[0]
+    if not (np.isfinite(f1) and f1 > f0):
+        return out
+    b = (f1 - f0) / (x1 - x0)
+    lin = x0 - f0 / b
+    if len(side) > 1:
+        x2, f2 = side[1]
+        if np.isfinite(f2) and f2 > 0.0 and x2 != x1 and x2 != x0:
+            c = ((f2 - f1) / (x2 - x1) - b) / (x2 - x0)
+            B = b + c * (x0 - x1)
+            disc = B * B - 4.0 * c * f0
+            if disc >= 0.0 and B != 0.0:
+                h = -2.0 * f0 / (B + np.copysign(np.sqrt(disc), B))  # the root continuous with the line's
+                if np.isfinite(h) and (h > 0.0) == (lin > x0):
+                    out.append(x0 + h)
+    out.append(lin)
+    return out
 
 
 def _inside(x, bad: float, w: float):
@@ -675,6 +713,16 @@ class _BlendCheck:
         J, t_hi, ev = u.size, self.t_hi, self.ev
         kin = self.kinematic(u) if kinematic is None else np.asarray(kinematic, dtype=float)
         sampled = (kin <= 0.0) & (u < t_hi) if self.target is not None else np.zeros(J, bool)
+        if self.chain is not None:
+            N, *bufs = _kernels.blend_samples(*self.chain, ev, self.ev_next, np.ascontiguousarray(u),
+                                              np.ascontiguousarray(sampled), t_hi, self.spacing)
+            n = self.q0.size
+            t, g, corner, q, qd, qdd, first, stop = (
+                np.frombuffer(b, dtype=dt).reshape(shape) for b, dt, shape in zip(
+                    bufs, (float, np.int64, bool, float, float, float, np.int64, np.int64),
+                    ((N,), (N,), (N,), (N, n), (N, n), (N, n), (J,), (J,))))
+            return _BlendSamples(t=t, q=q, qd=qd, qdd=qdd, corner=corner, first=first, stop=stop, kinematic=kin,
+                                 full={})
         n_grid = np.where(sampled, np.floor((t_hi - u) / self.spacing * (1.0 - 1e-12)).astype(int) + 1, 0)
         grid = t_hi - self.spacing * np.arange(int(n_grid.max()))
         ev_next = u[:, None] + self.ev_next[None, :]
