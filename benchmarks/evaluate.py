@@ -26,13 +26,15 @@ from viaopt.robot import load_robot
 from viaopt.robot.dynamics import rnea_urdf
 
 
-def best_of(f, n):
-    ts = []
+def best_of_interleaved(fs, n):
+    """The best time [s] of each function over n rounds, every round calling each once in turn."""
+    best = [float("inf")] * len(fs)
     for _ in range(n):
-        t0 = time.perf_counter()
-        f()
-        ts.append(time.perf_counter() - t0)
-    return min(ts)
+        for i, f in enumerate(fs):
+            t0 = time.perf_counter()
+            f()
+            best[i] = min(best[i], time.perf_counter() - t0)
+    return best
 
 
 def clip(robot, q):
@@ -83,9 +85,9 @@ def measure(robot, planner, start, motions, dt, repeat):
         rnea_urdf(m, qu, vu, au)
 
     res = planner.plan(robot, start, motions)
-    e, f, fb = best_of(full, repeat), best_of(floor, repeat), best_of(batched, repeat)
-    p = best_of(lambda: planner.plan(robot, start, motions), repeat)
-    en = best_of(lambda: evaluate_trajectory(robot, res.trajectory, dt=dt), repeat)
+    # interleaved rounds, the best of each: a drift of the machine's speed hits all five alike
+    e, f, fb, p, en = best_of_interleaved([full, floor, batched, lambda: planner.plan(robot, start, motions),
+                                           lambda: evaluate_trajectory(robot, res.trajectory, dt=dt)], repeat)
     return {"samples": int(s.t.size), "eval_ms": 1e3 * e, "rnea_floor_ms": 1e3 * f, "ratio": e / f,
             "rnea_batched_ms": 1e3 * fb, "plan_ms": 1e3 * p, "energy_ms": 1e3 * en,
             "travel_time_s": ev.travel_time_s, "energy_J": ev.energy_J}

@@ -173,6 +173,9 @@ class ControllerPlanner:
     #: probes around an estimate of the crossing, :func:`_refine`).  The reference (``_kinematics_first``
     #: False) bisects plainly with it: 1 is one start a check.
     _bisection_levels = 3
+    #: The same for the torque crossing, whose trial starts cost RNEA over their samples (fewer points a pass:
+    #: over the optimizer's T1 candidates 2 levels check about a quarter fewer samples than 3).
+    _torque_bisection_levels = 2
     #: Find the kinematic limits' crossing first (exact check, no torques), then check the torques at it
     #: and at the scan's starts above it (False: every bisection step checks the torques too; the
     #: reference of the comparison tests).
@@ -399,7 +402,11 @@ class ControllerPlanner:
         # a scan start above the crossing breaks a torque limit, or the crossing itself does: refine
         # between it and the point above it
         below = (pts[it + 1], c.violation(smp, it + 1)) if it + 1 < pts.size and pts[it + 1] < pts[it] else None
-        th = _refine(values, pts[it], pts[it - 1], c.violation(smp, it), c.violation(smp, it - 1), xtol, levels, below)
+        # where the kinematic crossing breaks a torque limit the torque crossing usually lies just above it
+        near = _NEAR_KINEMATIC_CROSSING if it == pts.size - 1 and ik is not None else ()
+        th = _refine(values, pts[it], pts[it - 1], c.violation(smp, it), c.violation(smp, it - 1), xtol,
+                     self._torque_bisection_levels, below,
+                     near)
         return t_b + th * span, None
 
     # ------------------------------------------------------------------ sequence
@@ -511,14 +518,14 @@ def _bisect(signs, bad: float, good: float, xtol: float, levels_per_pass: int = 
 
 
 def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: float, levels: int,
-            beyond: tuple[float, float] | None = None) -> float:
+            beyond: tuple[float, float] | None = None, near_bad: Sequence[float] = ()) -> float:
     """The admissible end of a bracket [bad, good] (either order) within ``xtol`` of a crossing:
     bisection ``levels`` levels a pass plus probes around an estimate of the crossing.
 
     ``values(xs)`` returns the violations (J,) at points xs (J,) (> 0 violates); ``f_bad`` > 0 and
     ``f_good`` ≤ 0 are those at the ends.  Each pass evaluates, in one call, the 2^L − 1 points that
     split the bracket into equal parts and an estimate of the crossing ± d, ± 32 d and ± 1024 d (d a
-    4096 · 2^L-th of the bracket, at least xtol / 2; the probes inside the bracket).  The estimate
+    4096 · 2^L-th of the bracket, at least 0.45 xtol; the probes inside the bracket).  The estimate
     extrapolates the violating side to zero: by the parabola through its last three points where
     there are three, else by the line through its last two (a blend's violation typically rises
     smoothly on that side while the admissible side may be flat, at a motion's own limit, where false
@@ -526,7 +533,9 @@ def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: 
     point.  The new bracket is the last sign change before the good end among all the points (the top
     crossing they resolve), so it shrinks by at least 2^L a pass, and to 2 d where the estimate is
     good.  A NaN counts as admissible, as in :func:`_bisect`.  ``beyond``: (point, violation) of a
-    violating point beyond the bad end, if known (the first pass's extrapolation).
+    violating point beyond the bad end, if known (the first pass's extrapolation).  ``near_bad``:
+    fractions of the bracket from the bad end where the first pass also looks (where the crossing is
+    expected close to the bad end).
     """
     if levels < 1:
         raise ValueError(f"_refine needs at least one bisection level a pass, got {levels}")
@@ -538,13 +547,16 @@ def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: 
         while n > 2 and abs(w) / n < xtol:
             n //= 2
         xs = bad + w * (np.arange(1, n) / n)
+        if len(near_bad):
+            xs = np.concatenate([xs, bad + w * np.asarray(near_bad, dtype=float)])
+            near_bad = ()
         estimates = _crossing_estimates(bad, f_bad, side)
         if f_bad > 0.0 >= f_good and np.isfinite(f_bad) and np.isfinite(f_good):  # false position
             estimates.append(bad + w * (f_bad / (f_bad - f_good)))
         inside = [r for r in estimates if _inside(r, bad, w)]
         if inside or estimates:
             r = inside[0] if inside else estimates[-1]
-            d = max(0.5 * xtol, abs(w) / (n * 4096.0)) * np.sign(w)
+            d = max(0.45 * xtol, abs(w) / (n * 4096.0)) * np.sign(w)  # 2 d below xtol: no pass for a last sliver
             probes = r + d * _PROBE_OFFSETS
             xs = np.concatenate([xs, probes[_inside(probes, bad, w)]])
         fx = np.asarray(values(xs), dtype=float)
@@ -564,6 +576,10 @@ def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: 
         bad, f_bad, good, f_good = pos[j], val[j], pos[j + 1], val[j + 1]
     return float(good)
 
+
+#: Fractions of the bracket above a kinematic crossing where the torque refinement's first pass also
+#: looks (:meth:`ControllerPlanner._blend_start`).
+_NEAR_KINEMATIC_CROSSING = (1.0 / 256.0, 1.0 / 64.0, 1.0 / 32.0)
 
 #: Probe offsets around the estimated crossing, in units of d (:func:`_refine`).
 _PROBE_OFFSETS = np.array([-1024.0, -32.0, -1.0, 1.0, 32.0, 1024.0])

@@ -238,23 +238,21 @@ def line_coefficients(robot: Robot, q_a, dq, n_grid: int = 33) -> LineCoefficien
     LineCoefficients
         Tables of shape (n_grid, n) [N·m, joint side]; ``s`` is a shared read-only grid.
     """
-    import pinocchio as pin
-
     q_a = np.asarray(q_a, dtype=float)
     dq = np.asarray(dq, dtype=float)
     s = _line_grid(n_grid)
     Q = q_a + s[:, None] * dq
     sign = robot.axis_sign
     QU = robot.to_urdf(Q)
-    du = dq * sign
-    z = np.zeros_like(dq)
-    m, d = robot.model, robot.data
-    rnea, grav = pin.rnea, pin.computeGeneralizedGravity
-    G = np.array([grav(m, d, q) for q in QU])
-    B = np.array([rnea(m, d, q, du, z) for q in QU])
-    A = np.array([rnea(m, d, q, z, du) for q in QU])
-    B -= G
-    A -= G
+    K, n = QU.shape
+    z = np.zeros((K, n))
+    du = np.broadcast_to(dq * sign, (K, n))
+    # the three passes in one batched call (the same numbers as three pin.rnea calls a node)
+    out = rnea_urdf(robot.model, np.concatenate([QU, QU, QU]), np.concatenate([z, du, z]),
+                    np.concatenate([z, z, du]))
+    G = out[:K].copy()
+    B = out[K:2 * K] - G
+    A = out[2 * K:] - G
     G *= sign
     B *= sign
     A *= sign
