@@ -216,3 +216,56 @@ def test_a_planner_bug_in_one_start_propagates_and_stops_the_others(kr210, paper
     with pytest.raises(RuntimeError, match="planner bug"):
         optimize_motion(kr210, qa, motion(qb), OptimizeOptions(objective="energy", workers=workers),
                         planner=_FailingPlanner())
+
+
+class _SlowProblem:
+    """A stand-in problem for the worker processes: a candidate takes p[0] seconds and is p[1]; a
+    negative p[1] is a planner bug."""
+
+    _pool = None
+
+    def _evaluate(self, p, dt):
+        import time
+
+        time.sleep(float(p[0]))
+        if p[1] < 0:
+            raise ValueError(f"bug at {p[1]}")
+        return float(p[1]) + dt
+
+
+def test_workers_after_a_cancelled_wait_and_a_worker_error_answer_the_right_points():
+    """The optimizer's worker processes (one pipe each): a wait cancelled mid-way leaves answers in the
+    pipes, which the next evaluation must drop, not take for its own; a worker's exception is raised
+    in the parent and the workers keep serving; chunks come back in the points' order."""
+    import threading
+
+    from viaopt.optimize.core import SolveCancelled, _candidate_pool
+
+    prob = _SlowProblem()
+    with _candidate_pool(prob, 2) as pool:
+        assert pool is not None and prob._pool is pool
+        cancelled = threading.Event()
+        timer = threading.Timer(0.1, cancelled.set)
+        timer.start()
+        with pytest.raises(SolveCancelled):
+            pool.evaluate([np.array([0.4, 100.0]), np.array([0.4, 200.0]), np.array([0.4, 300.0])], 0.0, cancelled)
+        timer.join()
+        cancelled.clear()
+        points = [np.array([0.0, float(k)]) for k in range(7)]
+        assert pool.evaluate(points, 0.5, cancelled) == [k + 0.5 for k in range(7)]
+        with pytest.raises(ValueError, match="bug at -1"):
+            pool.evaluate([np.array([0.0, 1.0]), np.array([0.0, -1.0])], 0.0, cancelled)
+        assert pool.evaluate([np.array([0.0, 9.0])], 0.0, cancelled) == [9.0]
+        # concurrent callers share the two workers and each gets its own points
+        out = {}
+
+        def run(tag):
+            out[tag] = pool.evaluate([np.array([0.01, tag + k]) for k in range(5)], 0.0, cancelled)
+
+        threads = [threading.Thread(target=run, args=(10.0 * i,)) for i in range(4)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert out == {10.0 * i: [10.0 * i + k for k in range(5)] for i in range(4)}
+    assert prob._pool is None

@@ -384,11 +384,8 @@ class MotionProblem:
                 todo = list(mine.values())
                 if self._pool is None:
                     results = [self._evaluate(p, dt) for p in todo]
-                elif len(todo) == 1:
-                    results = [self._wait(self._pool.apply_async(_worker_candidate, ((todo[0], dt),)))]
                 else:
-                    results = self._wait(self._pool.map_async(_worker_candidate, [(p, dt) for p in todo],
-                                                              chunksize=1))
+                    results = self._pool.evaluate(todo, dt, self._cancelled)
                 with self._lock:
                     for k, c in zip(mine, results):
                         self._cache[k] = c
@@ -403,18 +400,6 @@ class MotionProblem:
                     raise SolveCancelled("the solve was cancelled")
         # a point whose evaluating thread failed is evaluated here
         return [self._cache.get(k) or self.candidates([p], dt)[0] for k, p in zip(keys, ps)]
-
-    def _wait(self, result):
-        """The value of a worker-pool result, waited for in short steps so that a cancelled solve
-        (another start failed, or the user interrupted) stops this thread too."""
-        import multiprocessing as mp
-
-        while True:
-            try:
-                return result.get(0.05)
-            except mp.TimeoutError:
-                if self._cancelled.is_set():
-                    raise SolveCancelled("the solve was cancelled") from None
 
     # ------------------------------------------------------------- problem pieces
     def bounds(self) -> list[tuple[float, float]]:
@@ -587,17 +572,135 @@ def _threaded_starts(prob: "MotionProblem", points, maxiter: int, progress, labe
         prob._cancelled.clear()
 
 
-def _worker_candidate(args):
-    p, dt = args
-    return _WORKER_PROBLEM._evaluate(p, dt)
-
-
-def _worker_init():
-    """Worker processes ignore Ctrl-C: the parent cancels the solve and terminates them (a worker
-    killed by the interrupt would leave its task's result unset and a waiting start hanging)."""
+def _worker_loop(conn):
+    """A worker process: evaluate the chunks of points its pipe brings (``(points, dt)``), answer
+    ``(True, candidates)`` or ``(False, exception)``, until ``None`` or the pipe closes.  It ignores
+    Ctrl-C: the parent cancels the solve and ends the workers."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        while True:
+            try:
+                job = conn.recv()
+            except EOFError:
+                return
+            if job is None:
+                return
+            points, dt = job
+            try:
+                answer = (True, [_WORKER_PROBLEM._evaluate(p, dt) for p in points])
+            except BaseException as exc:  # a planner bug: raised in the parent
+                answer = (False, exc)
+            try:
+                conn.send(answer)
+            except Exception as exc:  # an exception that does not pickle
+                conn.send((False, RuntimeError(f"{type(answer[1]).__name__}: {answer[1]} ({exc})")))
+    finally:
+        conn.close()
+
+
+class _Workers:
+    """Forked processes that evaluate candidates, each on a pipe of its own (no pool threads: every
+    message costs the solver's process a send and a receive, and no worker-, task- or result-handler
+    thread competes with the solver's threads for the interpreter).
+
+    A calling thread takes every worker that is idle (waiting for the first if none is), splits its
+    points into that many contiguous chunks, sends them and collects the answers, so concurrent starts
+    share the workers without a scheduler; a thread holds workers only while it waits for their answers,
+    so it cannot deadlock another.  A wait cancelled mid-way leaves its workers' answers unread: the next
+    user of such a worker reads and drops them first.
+    """
+
+    def __init__(self, ctx, n: int):
+        import queue
+
+        self._idle: "queue.Queue" = queue.Queue()
+        self._procs = []
+        self._conns = []
+        for _ in range(n):
+            mine, theirs = ctx.Pipe()
+            proc = ctx.Process(target=_worker_loop, args=(theirs,), daemon=True)
+            proc.start()
+            theirs.close()
+            self._procs.append(proc)
+            self._conns.append(mine)
+            self._idle.put([mine, 0])  # (pipe, answers not read yet)
+
+    def _take(self, cancelled: threading.Event) -> list:
+        import queue
+
+        free = []
+        while not free:
+            try:
+                free.append(self._idle.get(timeout=0.05))
+            except queue.Empty:
+                if cancelled.is_set():
+                    raise SolveCancelled("the solve was cancelled") from None
+        while True:
+            try:
+                free.append(self._idle.get_nowait())
+            except queue.Empty:
+                return free
+
+    @staticmethod
+    def _receive(slot, cancelled: threading.Event):
+        conn = slot[0]
+        while True:
+            while not conn.poll(0.05):
+                if cancelled.is_set():
+                    raise SolveCancelled("the solve was cancelled")
+            try:
+                ok, value = conn.recv()
+            except EOFError:
+                raise RuntimeError("a worker process of the optimizer ended unexpectedly") from None
+            if slot[1] > 0:  # a cancelled wait's answer
+                slot[1] -= 1
+                continue
+            if not ok:
+                raise value
+            return value
+
+    def evaluate(self, points: list, dt: float, cancelled: threading.Event) -> list:
+        """The candidates at ``points`` [parameter vectors] sampled at ``dt`` [s], in order."""
+        slots = self._take(cancelled)
+        k = min(len(slots), len(points))
+        for extra in slots[k:]:
+            self._idle.put(extra)
+        slots = slots[:k]
+        bounds = np.linspace(0, len(points), k + 1).round().astype(int)
+        sent = []
+        try:
+            for slot, a, b in zip(slots, bounds[:-1], bounds[1:]):
+                slot[0].send((points[a:b], dt))
+                slot[1] += 1
+                sent.append(slot)
+            out = []
+            for slot in sent:
+                slot[1] -= 1  # this answer is ours: read it
+                try:
+                    out += self._receive(slot, cancelled)
+                except SolveCancelled:
+                    slot[1] += 1
+                    raise
+            return out
+        finally:
+            for slot in slots:
+                self._idle.put(slot)
+
+    def close(self) -> None:
+        for conn in self._conns:
+            try:
+                conn.send(None)
+            except (OSError, ValueError):
+                pass
+        for proc in self._procs:
+            proc.join(timeout=0.5)
+            if proc.is_alive():
+                proc.terminate()
+                proc.join()
+        for conn in self._conns:
+            conn.close()
 
 
 @contextmanager
@@ -617,14 +720,15 @@ def _candidate_pool(prob: "MotionProblem", workers: int):
         yield None
         return
     _WORKER_PROBLEM = prob
+    pool = None
     try:
-        with ctx.Pool(workers, initializer=_worker_init) as pool:
-            prob._pool = pool
-            try:
-                yield pool
-            finally:
-                prob._pool = None
+        pool = _Workers(ctx, workers)
+        prob._pool = pool
+        yield pool
     finally:
+        prob._pool = None
+        if pool is not None:
+            pool.close()
         _WORKER_PROBLEM = None
 
 
