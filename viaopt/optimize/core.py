@@ -146,9 +146,10 @@ class OptimizeOptions:
     maxiter : int
         SLSQP iterations per start.
     restarts : int
-        After the starts, SLSQP is restarted from this many of the best feasible points visited
-        that differ by > 0.02 (rad, or share of an override) in some parameter (its quasi-Newton
-        model degrades on the kinked travel time; 0 disables).
+        After the starts, SLSQP is restarted from this many feasible points visited that differ by
+        > 0.02 (rad, or share of an override) in some parameter: the best of each start's own path
+        first, best first, then the best overall (its quasi-Newton model degrades on the kinked travel
+        time; 0 disables).
     workers : int
         Worker processes that evaluate the candidates (forked; 1 = all in this process).  With more,
         the local starts (and the restarts) run side by side in threads of this process and every
@@ -281,6 +282,7 @@ class MotionProblem:
         self._lock = threading.Lock()
         self._inflight: dict = {}
         self._cancelled = threading.Event()
+        self._visits = threading.local()  # .keys: the points the calling thread's run asked for (set)
         self.initial = self.evaluate_motions([original], dt=options.dt_final)
         self.t_thr = float(options.t_thr if options.t_thr is not None else self.initial[0])
         self.initial_opt_dt = self.evaluate_motions([original], dt=options.dt_opt)
@@ -368,6 +370,9 @@ class MotionProblem:
         dt = self.opt.dt_opt if dt is None else dt
         ps = [np.asarray(p, dtype=float) for p in ps]
         keys = [(dt, p.tobytes()) for p in ps]
+        seen = getattr(self._visits, "keys", None)
+        if seen is not None:
+            seen.update(keys)
         mine: dict = {}
         theirs: dict = {}
         with self._lock:
@@ -541,9 +546,13 @@ _WORKER_PROBLEM: "MotionProblem | None" = None
 
 
 def _run_start(problem: "MotionProblem", p0: np.ndarray, maxiter: int):
-    """One SLSQP run: (x, iterations, message)."""
-    r = _slsqp(problem, p0, maxiter)
-    return np.asarray(r.x, float), int(getattr(r, "nit", 0)), str(r.message)
+    """One SLSQP run: (x, iterations, message, the points it asked for (set of cache keys))."""
+    problem._visits.keys = visited = set()
+    try:
+        r = _slsqp(problem, p0, maxiter)
+    finally:
+        problem._visits.keys = None
+    return np.asarray(r.x, float), int(getattr(r, "nit", 0)), str(r.message), visited
 
 
 def _threaded_starts(prob: "MotionProblem", points, maxiter: int, progress, label: str) -> list:
@@ -975,19 +984,27 @@ def _solve(prob: MotionProblem, spec: ObjectiveSpec, initial: Candidate, opt: Op
                 if progress:
                     progress(f"{label} {k + 1}/{len(points)}", k, len(points))
                 outs.append(_run_start(prob, p0, opt.maxiter))
-        for k, (x, n_it, msg) in enumerate(outs):
+        for k, (x, n_it, msg, visited) in enumerate(outs):
             nit += n_it
             c = prob.candidate(x)
             ok, _ = prob.meets_constraints(c, x)
             runs.append({"start": tag(k), "objective": prob.objective_value(c), "feasible": ok,
-                         "message": msg, "x": x, "candidate": c})
+                         "message": msg, "x": x, "candidate": c, "visited": visited})
 
     run_all(starts, f"{objective} start", lambda k: k)
     if opt.restarts > 0:
         # SLSQP's quasi-Newton model degrades on the kinked travel time (most runs end at the
-        # iteration limit): restart it from the best distinct feasible points visited so far
+        # iteration limit): restart it from the best distinct feasible points visited so far, first the
+        # best of each start's own path (each start explores its own basin; the overall best few often
+        # lie in one), then the overall best
+        admissible = prob.admissible_visited()
+        per_start = []
+        for r in runs:
+            mine = [(v, b) for v, b in admissible if (opt.dt_opt, b) in r["visited"]]
+            if mine:
+                per_start.append(mine[0])
         picks: list[np.ndarray] = []
-        for _, b in prob.admissible_visited():
+        for _, b in sorted(per_start) + admissible:
             x = np.frombuffer(b, dtype=float).copy()
             if all(np.abs(x - y).max() > 0.02 for y in picks):
                 picks.append(x)
@@ -1028,7 +1045,7 @@ def _solve(prob: MotionProblem, spec: ObjectiveSpec, initial: Candidate, opt: Op
         return OptimizeResult(False, False, 1 if checked else 2,
                               message or "no start reached a feasible point; the initial motion is returned",
                               initial, initial, prob.nfev, nit, time.perf_counter() - t_start, objective, prob.t_thr,
-                              [{k: v for k, v in r.items() if k not in ("x", "candidate")} for r in runs])
+                              [{k: v for k, v in r.items() if k not in ("x", "candidate", "visited")} for r in runs])
     better, why = _beats(spec, initial, result_c, prob)
     status = 0 if better else 1
     return OptimizeResult(
@@ -1036,7 +1053,7 @@ def _solve(prob: MotionProblem, spec: ObjectiveSpec, initial: Candidate, opt: Op
         message="optimized" if better else why, initial=initial,
         optimized=result_c if better else initial, nfev=prob.nfev, nit=nit,
         wall_time_s=time.perf_counter() - t_start, objective=objective, t_thr_s=prob.t_thr,
-        starts=[{k: v for k, v in r.items() if k not in ("x", "candidate")} for r in runs],
+        starts=[{k: v for k, v in r.items() if k not in ("x", "candidate", "visited")} for r in runs],
         raw=result_raw if better else None)
 
 
