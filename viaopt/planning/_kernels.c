@@ -431,6 +431,84 @@ done:
     return result;
 }
 
+/* ---------------------------------------------------------------- blend_peaks */
+
+static PyObject *blend_peaks(PyObject *self, PyObject *args)
+{
+    PyObject *gear_o, *qd_o, *qdd_o, *t_o, *corner_o, *first_o, *stop_o, *kin_o, *u_o, *jm_o, *fc_o, *fv_o, *tmax_o,
+        *gmax_o, *out_o;
+    Py_ssize_t N, n, J;
+    double smoothing, target;
+    if (!PyArg_ParseTuple(args, "nnnOOOOOOOOOOOOdOOdO", &N, &n, &J, &gear_o, &qd_o, &qdd_o, &t_o, &corner_o, &first_o,
+                          &stop_o, &kin_o, &u_o, &jm_o, &fc_o, &fv_o, &smoothing, &tmax_o, &gmax_o, &target, &out_o))
+        return NULL;
+    bufs_t bs = {.k = 0};
+    const double *gear, *qd, *qdd, *t, *kin, *u, *jm, *fc, *fv, *tmax, *gmax;
+    const unsigned char *corner;
+    const long long *first, *stop;
+    double *out, *m = NULL;
+    if (!(gear = borrow(&bs, gear_o, 0, 8, N * n, "gear")) || !(qd = borrow(&bs, qd_o, 0, 8, N * n, "qd")) ||
+        !(qdd = borrow(&bs, qdd_o, 0, 8, N * n, "qdd")) || !(t = borrow(&bs, t_o, 0, 8, N, "t")) ||
+        !(corner = borrow(&bs, corner_o, 0, 1, N, "corner")) || !(first = borrow(&bs, first_o, 0, 8, J, "first")) ||
+        !(stop = borrow(&bs, stop_o, 0, 8, J, "stop")) || !(kin = borrow(&bs, kin_o, 0, 8, J, "kinematic")) ||
+        !(u = borrow(&bs, u_o, 0, 8, n, "gear_ratio")) || !(jm = borrow(&bs, jm_o, 0, 8, n, "rotor_inertia")) ||
+        !(fc = borrow(&bs, fc_o, 0, 8, n, "coulomb")) || !(fv = borrow(&bs, fv_o, 0, 8, n, "viscous")) ||
+        !(tmax = borrow(&bs, tmax_o, 0, 8, n, "max_motor_torque")) ||
+        !(gmax = borrow(&bs, gmax_o, 0, 8, n, "max_gear_torque")) || !(out = borrow(&bs, out_o, 1, 8, J, "out")))
+        goto fail;
+    m = malloc(sizeof(double) * (N ? N : 1));
+    if (!m) {
+        PyErr_NoMemory();
+        goto fail;
+    }
+    /* the worst torque ratio of each sample over the target (motor_state_from_gear, torque_ratio) */
+    for (Py_ssize_t k = 0; k < N; k++) {
+        double w = -INFINITY;
+        int nan = 0;
+        for (Py_ssize_t i = 0; i < n; i++) {
+            const double omega = u[i] * qd[k * n + i];
+            const double fr = fc[i] * tanh(omega / smoothing) + fv[i] * omega;
+            const double g = gear[k * n + i];
+            const double tau = g / u[i] + jm[i] * u[i] * qdd[k * n + i] + fr;
+            const double a = fabs(tau) / tmax[i], b = fabs(g) / gmax[i];
+            const double r = (a > b || isnan(a)) ? a : b; /* np.maximum */
+            if (isnan(r)) nan = 1;
+            if (r > w) w = r;
+        }
+        m[k] = (nan ? NAN : w) / target;
+    }
+    /* each start's peak, refined by the parabola through its best sample and its neighbours (_group_peaks) */
+    for (Py_ssize_t j = 0; j < J; j++) {
+        const Py_ssize_t a = first[j], e = stop[j];
+        if (e <= a) continue;
+        Py_ssize_t k = a;
+        for (Py_ssize_t i = a + 1; i < e; i++)
+            if (m[i] > m[k]) k = i;
+        const double y1 = m[k];
+        double peak = y1;
+        if (k > a && k < e - 1 && !corner[k]) {
+            const double d0 = t[k] - t[k - 1], d1 = t[k + 1] - t[k];
+            if (d0 > 0 && d1 > 0) {
+                const double s0 = (y1 - m[k - 1]) / d0, s1 = (m[k + 1] - y1) / d1;
+                const double c = (s1 - s0) / (d0 + d1);
+                const double b = s0 + c * d0;
+                const double x = -b / (2 * c);
+                const double top = y1 + b * x + c * x * x;
+                if (c < 0 && -d0 <= x && x <= d1) peak = (top > y1) ? top : y1;
+            }
+        }
+        const double v = peak - 1.0;
+        out[j] = (v > kin[j] || isnan(v)) ? v : kin[j];
+    }
+    free(m);
+    release_all(&bs);
+    Py_RETURN_NONE;
+fail:
+    free(m);
+    release_all(&bs);
+    return NULL;
+}
+
 /* ---------------------------------------------------------------- line_worst */
 
 static PyObject *line_worst(PyObject *self, PyObject *args)
@@ -528,6 +606,10 @@ static PyMethodDef methods[] = {
      "blend_samples(bank, t0, dq, pidx, q0, S, n, ev, ev_next, starts, sampled, t_hi, spacing): the torque "
      "samples of a blend's trial starts (_BlendCheck.samples): (N, t, g, corner, q, qd, qdd, first, stop) as "
      "bytearrays."},
+    {"blend_peaks", blend_peaks, METH_VARARGS,
+     "blend_peaks(N, n, J, gear, qd, qdd, t, corner, first, stop, kinematic, gear_ratio, rotor_inertia, coulomb, "
+     "viscous, smoothing, max_motor_torque, max_gear_torque, target, out): each start's full violation from its "
+     "samples' gear torques (_BlendCheck.violation), written into out for the starts with samples."},
     {"line_worst", line_worst, METH_VARARGS,
      "line_worst(table, K, n, coulomb, omega_s, J, Tj, Tc, Tv, il, m_short, m_long): (worst ratio, axis) "
      "of a straight-line segment's phase-locked samples, the profile stretched in time by 1/il."},

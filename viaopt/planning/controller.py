@@ -790,6 +790,16 @@ class _BlendCheck:
         v = float(smp.kinematic[j])
         if v > 0 or self.target is None or smp.stop[j] == smp.first[j]:
             return v
+        if j not in smp.full and self.chain is not None:  # compiled: every sample belongs to an open start
+            robot, n = self.robot, self.q0.size
+            q, qd, qdd = smp.q, smp.qd, smp.qdd
+            gear = np.ascontiguousarray(dyn.gear_torques(robot, q, qd, qdd))
+            fc, fv = robot.friction(self.temperature_C)
+            out = np.full(smp.first.size, np.nan)
+            _kernels.blend_peaks(smp.t.size, n, smp.first.size, gear, qd, qdd, smp.t, smp.corner, smp.first, smp.stop,
+                                 smp.kinematic, *_axis_arrays(robot, n, fc, fv), self.target, out)
+            open_ = np.flatnonzero(smp.stop > smp.first)
+            smp.full.update(zip(open_.tolist(), out[open_].tolist()))
         if j not in smp.full:
             open_ = np.flatnonzero(smp.stop > smp.first)
             idx = np.concatenate([np.arange(smp.first[i], smp.stop[i]) for i in open_])
@@ -800,6 +810,17 @@ class _BlendCheck:
             peaks = np.maximum(_group_peaks(smp.t[idx], tr, g, smp.corner[idx]) - 1.0, smp.kinematic[open_])
             smp.full.update(zip(open_.tolist(), peaks.tolist()))
         return smp.full[j]
+
+
+def _axis_arrays(robot: Robot, n: int, fc, fv) -> tuple:
+    """The drive data :func:`_kernels.blend_peaks` takes, as contiguous (n,) float arrays: gear ratio,
+    rotor inertia, Coulomb and viscous friction, the friction smoothing speed, the motor and gear torque
+    limits."""
+    def arr(x):
+        return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), (n,)))
+
+    return (arr(robot.gear_ratio), arr(robot.rotor_inertia), arr(fc), arr(fv), float(dyn.FRICTION_SMOOTHING_RAD_S),
+            arr(robot.max_motor_torque), arr(robot.max_gear_torque))
 
 
 def _chain(q0: np.ndarray, moving: list[Segment], dq: np.ndarray, prof) -> tuple:
