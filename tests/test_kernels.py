@@ -130,3 +130,34 @@ def test_comparison_plans_with_and_without_kernels(paper, robot_name, monkeypatc
             assert x.torque_scale == pytest.approx(y.torque_scale, rel=1e-9)
             assert x.time_scale == pytest.approx(y.time_scale, rel=1e-9)
             assert x.blend_overlap_s == pytest.approx(y.blend_overlap_s, abs=5e-6)
+
+
+def test_comparison_compiled_time_at_position_and_line_torques_against_numpy(paper, monkeypatch):
+    """time_at_position (the blend's approximation point) and line_gear (the energy evaluation's torques
+    on a segment's line, A(s) s̈ + B(s) ṡ² + G(s)) give the NumPy path's numbers exactly."""
+    from viaopt.planning import _native
+
+    assert _native.kernels is not None
+    rng = np.random.default_rng(9)
+    for _ in range(300):
+        V, A, J = 10 ** rng.uniform(-1, 1, 3)
+        prof = double_s(float(rng.uniform(0.01, 3.0)), V, A, J * 10)
+        ps = np.concatenate([rng.uniform(-0.1, 1.1, 6) * prof.distance, [0.0, prof.distance]])
+        got = [prof.time_at_position(p) for p in ps]
+        monkeypatch.setattr(_native, "kernels", None)
+        ref = [prof.time_at_position(p) for p in ps]
+        monkeypatch.setattr(_native, "kernels", KERNELS)
+        assert got == ref
+    robot = load_robot("kr210")
+    checked = 0
+    for start, motions in _random_chains(robot, paper, 6):
+        tr = ControllerPlanner().plan(robot, start, motions).trajectory
+        t = tr.sample_times(0.004)
+        got = tr.joint_torques(robot, t)
+        monkeypatch.setattr(_native, "kernels", None)
+        ref = tr.joint_torques(robot, t)
+        monkeypatch.setattr(_native, "kernels", KERNELS)
+        for x, y in zip(got, ref):
+            np.testing.assert_array_equal(x, y)
+        checked += t.size
+    assert checked > 5000

@@ -509,6 +509,96 @@ fail:
     return NULL;
 }
 
+/* ---------------------------------------------------------------- line_gear, time_at_position */
+
+static PyObject *line_gear(PyObject *self, PyObject *args)
+{
+    PyObject *C_o, *s_o, *sd_o, *sdd_o, *out_o;
+    Py_ssize_t K, n, N;
+    if (!PyArg_ParseTuple(args, "OnnnOOOO", &C_o, &K, &n, &N, &s_o, &sd_o, &sdd_o, &out_o)) return NULL;
+    if (K < 2 || n < 1) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.line_gear: bad sizes");
+        return NULL;
+    }
+    bufs_t bs = {.k = 0};
+    const double *C, *S, *SD, *SDD;
+    double *out;
+    if (!(C = borrow(&bs, C_o, 0, 8, (K - 1) * 4 * 3 * n, "C")) || !(S = borrow(&bs, s_o, 0, 8, N, "s")) ||
+        !(SD = borrow(&bs, sd_o, 0, 8, N, "sd")) || !(SDD = borrow(&bs, sdd_o, 0, 8, N, "sdd")) ||
+        !(out = borrow(&bs, out_o, 1, 8, N * n, "out"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    const Py_ssize_t w = 3 * n;
+    for (Py_ssize_t k = 0; k < N; k++) {
+        const double sc = fmin(fmax(S[k], 0.0), 1.0); /* np.clip(s, 0, 1) */
+        const double x = sc * (double)(K - 1);
+        Py_ssize_t i = (Py_ssize_t)x;
+        if (i > K - 2) i = K - 2;
+        const double t = x - (double)i;
+        const double *c = C + i * 4 * w;
+        const double sd2 = SD[k] * SD[k];
+        for (Py_ssize_t j = 0; j < n; j++) {
+            double y[3];
+            for (int m = 0; m < 3; m++) {
+                const Py_ssize_t col = m * n + j;
+                y[m] = c[col] + t * (c[w + col] + t * (c[2 * w + col] + t * c[3 * w + col]));
+            }
+            out[k * n + j] = y[0] * SDD[k] + y[1] * sd2 + y[2];
+        }
+    }
+    release_all(&bs);
+    Py_RETURN_NONE;
+}
+
+/* Profile.time_at_position: the same safeguarded Newton iteration on the phase's cubic. */
+static PyObject *time_at_position(PyObject *self, PyObject *args)
+{
+    PyObject *rec_o, *dur_o;
+    double p;
+    if (!PyArg_ParseTuple(args, "OOd", &rec_o, &dur_o, &p)) return NULL;
+    bufs_t bs = {.k = 0};
+    const double *pr, *dur;
+    if (!(pr = borrow(&bs, rec_o, 0, 8, PROF_LEN, "record")) || !(dur = borrow(&bs, dur_o, 0, 8, 7, "durations"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    const double *tab = pr + 8;
+    const double *tb = tab, *jj = tab + 7, *a0 = tab + 14, *v0 = tab + 21, *p0 = tab + 28;
+    const double T_end = pr[0];
+    double result;
+    if (p <= 0.0) {
+        result = 0.0;
+    } else if (p >= pr[1]) {
+        result = T_end;
+    } else {
+        /* k = clip(searchsorted(p0, p, side="right") - 1, 0, 6) */
+        int k = 0;
+        while (k < 7 && p0[k] <= p) k++;
+        k -= 1;
+        if (k < 0) k = 0;
+        if (k > 6) k = 6;
+        const double T = dur[k];
+        double lo = 0.0, hi = T, x = 0.5 * T;
+        for (int it = 0; it < 60; it++) {
+            const double f = p0[k] + v0[k] * x + a0[k] * x * x / 2 + jj[k] * pow(x, 3.0) / 6 - p;
+            if (f > 0) hi = x;
+            else lo = x;
+            const double df = v0[k] + a0[k] * x + jj[k] * x * x / 2;
+            double xn = df > 0 ? x - f / df : 0.5 * (lo + hi);
+            if (!(lo < xn && xn < hi)) xn = 0.5 * (lo + hi);
+            if (fabs(xn - x) < 1e-15 * fmax(1.0, T)) {
+                x = xn;
+                break;
+            }
+            x = xn;
+        }
+        result = tb[k] + x;
+    }
+    release_all(&bs);
+    return PyFloat_FromDouble(result);
+}
+
 /* ---------------------------------------------------------------- line_worst */
 
 static PyObject *line_worst(PyObject *self, PyObject *args)
@@ -610,6 +700,12 @@ static PyMethodDef methods[] = {
      "blend_peaks(N, n, J, gear, qd, qdd, t, corner, first, stop, kinematic, gear_ratio, rotor_inertia, coulomb, "
      "viscous, smoothing, max_motor_torque, max_gear_torque, target, out): each start's full violation from its "
      "samples' gear torques (_BlendCheck.violation), written into out for the starts with samples."},
+    {"line_gear", line_gear, METH_VARARGS,
+     "line_gear(C, K, n, N, s, sd, sdd, out): gear torques A(s) s̈ + B(s) ṡ² + G(s) (N, n) from the Hermite "
+     "coefficients C (K-1, 4, 3n) of LineCoefficients._poly (LineCoefficients.at and the product, bit for bit)."},
+    {"time_at_position", time_at_position, METH_VARARGS,
+     "time_at_position(record, durations, p): Profile.time_at_position of a profile record and its 7 phase "
+     "durations (bit for bit)."},
     {"line_worst", line_worst, METH_VARARGS,
      "line_worst(table, K, n, coulomb, omega_s, J, Tj, Tc, Tv, il, m_short, m_long): (worst ratio, axis) "
      "of a straight-line segment's phase-locked samples, the profile stretched in time by 1/il."},

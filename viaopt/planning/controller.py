@@ -40,7 +40,6 @@ root finding to 1e-12 (1e-6 of the blend's range for a blend start), and phase-l
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, replace
 from typing import Sequence
 
@@ -51,6 +50,7 @@ from ..errors import PlanningError
 from ..modes import Sync
 from ..robot import dynamics as dyn
 from ..robot.model import Robot
+from . import _native
 from .profiles import Profile, TimeSyncProfile, double_s, double_s_phases, time_synchronized
 from .trajectory import (
     MAX_MOTION_S,
@@ -63,11 +63,6 @@ from .trajectory import (
     check_motions,
 )
 
-try:  # the compiled inner loops (optional: their NumPy twins below are the reference and the fallback)
-    from . import _kernels as _compiled
-except ImportError:  # pragma: no cover - a build without a C compiler
-    _compiled = None
-
 _EPS_DQ = 1e-9  # rad: axes moving less than this do not constrain the profile
 
 
@@ -79,7 +74,7 @@ def kernels_enabled() -> bool:
     return _kernels is not None
 
 
-_kernels = None if os.environ.get("VIAOPT_KERNELS", "1") == "0" else _compiled
+_kernels = _native.kernels  # the compiled inner loops (their NumPy twins below are the reference and the fallback)
 
 
 @dataclass(frozen=True)
@@ -845,9 +840,8 @@ def _chain(q0: np.ndarray, moving: list[Segment], dq: np.ndarray, prof) -> tuple
         if p is None:
             return -1
         if id(p) not in index:
-            T, inner, table = p._packed()
             index[id(p)] = len(records)
-            records.append(np.concatenate([[T, p.distance], inner, table.ravel()]))
+            records.append(p._record())
         return index[id(p)]
 
     profiles = [sg.profile for sg in moving] + [prof]

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _native
+
 _SIGNS = np.array([1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0])
 
 
@@ -87,6 +89,16 @@ class Profile:
             object.__setattr__(self, "_pk", pk)
         return pk
 
+    def _record(self) -> np.ndarray:
+        """The profile as the compiled kernels take it (cached): 50 floats, the duration [s], the
+        distance, the 6 inner phase boundaries [s] and the (6, 7) table of :meth:`_packed`."""
+        rec = self.__dict__.get("_rec")
+        if rec is None:
+            T, inner, table = self._packed()
+            rec = np.ascontiguousarray(np.concatenate([[T, self.distance], inner, table.ravel()]))
+            object.__setattr__(self, "_rec", rec)
+        return rec
+
     def at(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration, jerk at times t [s] (clamped: 0 before, distance after).
 
@@ -118,6 +130,9 @@ class Profile:
             return 0.0
         if p >= self.distance:
             return self.duration
+        if _native.kernels is not None:  # compiled: the same iteration, bit for bit
+            return _native.kernels.time_at_position(self._record(), np.ascontiguousarray(self.durations, dtype=float),
+                                                     float(p))
         tb, j, p0, v0, a0 = self._state()
         k = int(np.clip(np.searchsorted(p0, p, side="right") - 1, 0, 6))
         # solve the phase's cubic p0 + v0 t + a0 t²/2 + j t³/6 = p on [0, T_k] by safeguarded Newton

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..modes import PHASE_TEXT, Phase
 from ..robot import dynamics as dyn
+from . import _native
 from .profiles import Profile
 
 MOTION, HOLD, IDLE = Phase.MOTION, Phase.HOLD, Phase.IDLE
@@ -319,9 +320,16 @@ class SegmentTrajectory:
             if loc[-1] - loc[0] + 1 == loc.size:  # one run (the usual case): slices, no gathers
                 loc = slice(int(loc[0]), int(loc[-1]) + 1)
             s, sd, sdd = vals[0][loc], vals[1][loc], vals[2][loc]
-            A, B, G = seg.coeffs.at(s)
             idx = slice(a + loc.start, a + loc.stop) if isinstance(loc, slice) else a + loc
-            gear[idx] = A * sdd[:, None] + B * (sd * sd)[:, None] + G
+            if _native.kernels is not None:  # compiled: the same Hermite interpolation and sum, bit for bit
+                out = np.empty((s.size, q.shape[1]))
+                C = seg.coeffs._poly()
+                _native.kernels.line_gear(C, seg.coeffs.s.size, q.shape[1], s.size, np.ascontiguousarray(s),
+                                          np.ascontiguousarray(sd), np.ascontiguousarray(sdd), out)
+                gear[idx] = out
+            else:
+                A, B, G = seg.coeffs.at(s)
+                gear[idx] = A * sdd[:, None] + B * (sd * sd)[:, None] + G
             done[idx] = True
         # RNEA for the rest, in one batch: at rest gravity (zero rates), elsewhere (blends, per-axis
         # profiles, no tables) in full
