@@ -206,6 +206,26 @@ class ControllerPlanner:
         k = np.unravel_index(np.argmax(r), r.shape)
         return float(r[k]), int(k[1])
 
+    #: Line tables kept per planner (the optimizer's finite differences in an override, and its
+    #: neighbourhood checks, re-plan the same lines at other overrides).
+    _LINE_CACHE_SIZE = 256
+
+    def _line_coefficients(self, robot: Robot, q_a: np.ndarray, dq: np.ndarray) -> dyn.LineCoefficients:
+        """:func:`dyn.line_coefficients` of the line, memoized by robot, start, displacement and grid."""
+        cache = self.__dict__.setdefault("_line_cache", {})
+        key = (id(robot), q_a.tobytes(), dq.tobytes(), self.options.line_grid)
+        hit = cache.get(key)
+        if hit is not None and hit[0] is robot:
+            return hit[1]
+        coeffs = dyn.line_coefficients(robot, q_a, dq, self.options.line_grid)
+        if len(cache) >= self._LINE_CACHE_SIZE:
+            try:
+                cache.pop(next(iter(cache)))  # the oldest
+            except (StopIteration, KeyError, RuntimeError):  # another thread's eviction
+                pass
+        cache[key] = (robot, coeffs)
+        return coeffs
+
     def plan_segment(self, robot: Robot, q_a: np.ndarray, q_b: np.ndarray, vel_percent, acc_percent) -> _SegPlan:
         """Plan one synchronous, torque-adapted segment from q_a to q_b [rad]."""
         dq = np.asarray(q_b, float) - np.asarray(q_a, float)
@@ -239,7 +259,7 @@ class ControllerPlanner:
         base = double_s(1.0, V, A, J)
         leading = iv if base.durations[3] > 0 else ia
         kin_limit, kin_axis = _kinematic_limit(base, iv, ia, ij)
-        coeffs = dyn.line_coefficients(robot, q_a, dq, self.options.line_grid)
+        coeffs = self._line_coefficients(robot, np.asarray(q_a, float), dq)
         fast = _LineRatio(robot, dq, coeffs, V, A, J, self.options.samples_per_phase,
                           self.options.samples_per_long_phase, self.options.temperature_C)
         r1, ax1 = fast.acc(1.0)
@@ -922,6 +942,15 @@ class _LineRatio:
         n = dq.size
         self.n = n
         self.K = coeffs.s.size
+        self.memo_acc: dict[float, tuple[float, int]] = {}
+        self.memo_time: dict[float, tuple[float, int]] = {}
+        self.base = None
+        self.base_phases = None  # (Tj, Tc, Tv) of the unadapted profile (compiled path)
+        # what depends on the line and the drives alone, kept with the line's tables
+        stash = coeffs.__dict__.get("_ratio_tables")
+        if stash is not None and stash[0] is robot and stash[1] == temperature_C and np.array_equal(stash[2], dq):
+            self.table, self.coulomb, self.omega_s, self.end = stash[3]
+            return
         u = robot.gear_ratio
         fc, fv = robot.friction(temperature_C)
         tmax, gmax = robot.max_motor_torque, robot.max_gear_torque
@@ -938,12 +967,10 @@ class _LineRatio:
         g_end = coeffs.G[-1]
         r_end = np.maximum(np.abs(g_end / u) / tmax, np.abs(g_end) / gmax)
         self.end = (float(r_end.max()), int(r_end.argmax()))
-        self.memo_acc: dict[float, tuple[float, int]] = {}
-        self.memo_time: dict[float, tuple[float, int]] = {}
-        self.base = None
-        self.base_phases = None  # (Tj, Tc, Tv) of the unadapted profile (compiled path)
         self.coulomb = np.ascontiguousarray(np.broadcast_to(self.coulomb, (n,)), dtype=float)
         self.omega_s = np.ascontiguousarray(np.broadcast_to(self.omega_s, (n,)), dtype=float)
+        object.__setattr__(coeffs, "_ratio_tables", (robot, temperature_C, dq.copy(),
+                                                     (self.table, self.coulomb, self.omega_s, self.end)))
 
     def _compiled(self, phases, il: float) -> tuple[float, int]:
         """:meth:`_worst` of the profile with phases ``(Tj, Tc, Tv)``, stretched by 1/``il``, compiled."""
