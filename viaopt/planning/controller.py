@@ -236,12 +236,13 @@ class ControllerPlanner:
         vel = np.asarray(vel_percent, float)
         acc = np.asarray(acc_percent, float)
         for what, pct in (("VEL", vel), ("ACC", acc)):
-            if not (pct.ndim == 0 and 0 < pct <= 100):
-                pct = np.broadcast_to(pct, (robot.dof,))
-                ok = (pct > 0) & (pct <= 100)  # NaN fails both
-                if not ok.all():
-                    i = int(np.argmin(ok))
-                    raise PlanningError(f"${what}_AXIS[{i + 1}] = {pct[i]:g} %: must be in (0, 100]")
+            if pct.ndim == 0 and 0 < pct <= 100 or pct.shape == (robot.dof,) and pct.min() > 0 and pct.max() <= 100:
+                continue  # (NaN fails every comparison)
+            pct = np.broadcast_to(pct, (robot.dof,))
+            ok = (pct > 0) & (pct <= 100)
+            if not ok.all():
+                i = int(np.argmin(ok))
+                raise PlanningError(f"${what}_AXIS[{i + 1}] = {pct[i]:g} %: must be in (0, 100]")
         vmax = robot.v_max * vel / 100.0
         amax = robot.a_max * acc / 100.0
         jmax = robot.j_max
@@ -839,11 +840,17 @@ def _axis_arrays(robot: Robot, n: int, fc, fv) -> tuple:
     """The drive data :func:`_kernels.blend_peaks` takes, as contiguous (n,) float arrays: gear ratio,
     rotor inertia, Coulomb and viscous friction, the friction smoothing speed, the motor and gear torque
     limits."""
-    def arr(x):
-        return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), (n,)))
+    key = (n, fc.tobytes() if isinstance(fc, np.ndarray) else fc, fv.tobytes() if isinstance(fv, np.ndarray) else fv)
+    kept = robot.__dict__.setdefault("_blend_drive_arrays", {})
+    out = kept.get(key)
+    if out is None:
+        def arr(x):
+            return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), (n,)))
 
-    return (arr(robot.gear_ratio), arr(robot.rotor_inertia), arr(fc), arr(fv), float(dyn.FRICTION_SMOOTHING_RAD_S),
-            arr(robot.max_motor_torque), arr(robot.max_gear_torque))
+        out = kept[key] = (arr(robot.gear_ratio), arr(robot.rotor_inertia), arr(fc), arr(fv),
+                           float(dyn.FRICTION_SMOOTHING_RAD_S), arr(robot.max_motor_torque),
+                           arr(robot.max_gear_torque))
+    return out
 
 
 def _chain(q0: np.ndarray, moving: list[Segment], dq: np.ndarray, prof) -> tuple:

@@ -42,18 +42,22 @@ def check_motions(start, motions: Sequence[Motion]) -> None:
     if len(motions) > MAX_MOTIONS:
         raise InputError(f"{len(motions)} motions in one chain: at most {MAX_MOTIONS} are planned")
     for k, m in enumerate(motions):
-        where = f"motion {k + 1}" + (f" (line {m.line})" if m.line is not None else "")
+        def where(k=k, m=m):
+            return f"motion {k + 1}" + (f" (line {m.line})" if m.line is not None else "")
+
         tq = np.asarray(m.target, dtype=float)
-        if tq.shape != q0.shape or not np.all(np.isfinite(tq)):
-            raise InputError(f"{where}: target must be finite, {q0.size} joint values")
+        if tq.shape != q0.shape or not np.isfinite(tq).all():
+            raise InputError(f"{where()}: target must be finite, {q0.size} joint values")
         for name, val in (("vel_percent", m.vel_percent), ("acc_percent", m.acc_percent)):
-            v = np.broadcast_to(np.asarray(val, dtype=float), q0.shape)
-            if not np.all((v > 0.0) & (v <= 100.0)):
-                raise InputError(f"{where}: {name} = {np.asarray(val).tolist()}: must be in (0, 100] %")
+            v = np.asarray(val, dtype=float)
+            if v.shape != q0.shape:
+                v = np.broadcast_to(v, q0.shape)
+            if not (v.size == 0 or (v.min() > 0.0 and v.max() <= 100.0)):  # NaN fails both
+                raise InputError(f"{where()}: {name} = {np.asarray(val).tolist()}: must be in (0, 100] %")
         if not math.isfinite(m.cptp_percent):
-            raise InputError(f"{where}: cptp_percent = {m.cptp_percent}: must be finite")
+            raise InputError(f"{where()}: cptp_percent = {m.cptp_percent}: must be finite")
         if not 0.0 <= m.hold_s <= MAX_HOLD_S:
-            raise InputError(f"{where}: hold_s = {m.hold_s}: must be in [0, {MAX_HOLD_S:g}] s")
+            raise InputError(f"{where()}: hold_s = {m.hold_s}: must be in [0, {MAX_HOLD_S:g}] s")
 
 
 def piecewise_times(events, dt: float) -> np.ndarray:
