@@ -142,9 +142,8 @@ class Counterbalance:
         px, pz = self.attach_radius_m * np.cos(th), self.attach_radius_m * np.sin(th)
         dx, dz = self.pivot_m[0] - px, self.pivot_m[1] - pz
         s = np.hypot(dx, dz)
-        # dp/dq = r * (sin th, -cos th) since dth/dq = -1; ds/dq = -(d . dp/dq)/s
-        dpx, dpz = self.attach_radius_m * np.sin(th), -self.attach_radius_m * np.cos(th)
-        dsdq = -(dx * dpx + dz * dpz) / s
+        # dp/dq = r (sin th, −cos th) = (pz, −px) since dth/dq = −1; ds/dq = −(d · dp/dq)/s
+        dsdq = -(dx * pz + dz * -px) / s
         return s, dsdq
 
     def torque(self, q: np.ndarray) -> np.ndarray:
