@@ -39,4 +39,4 @@ calibrate: $(STAMP)
 	$(BIN)/python calibration/structures.py --markdown
 
 clean:
-	rm -rf $(VENV) build
+	rm -rf $(VENV) build viaopt/planning/_kernels.*.so

@@ -36,6 +36,9 @@
 
 Travel time and torques are continuous in targets and overrides: closed-form profiles,
 root finding to 1e-12 (1e-6 of the blend's range for a blend start), and phase-locked samples.
+
+The inner loops run compiled where ``viaopt/planning/_kernels.c`` was built (:mod:`._native`); the
+NumPy code beside each call is their reference and fallback (:func:`kernels_enabled`).
 """
 
 from __future__ import annotations
