@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test bench calibrate clean system-deps
 
-$(STAMP): pyproject.toml viaopt/planning/_kernels.c
+$(STAMP): pyproject.toml setup.py viaopt/planning/_kernels.c
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -e ".[test,batch]"
