@@ -1,7 +1,8 @@
 """The planner's compiled inner loops (viaopt/planning/_kernels.c) against their NumPy twins, which
 stay the reference: bit for bit where the arithmetic is the same elementwise (the superposition of
-the blend and its exact kinematic check), to rounding where sums are reordered (the segments' torque
-ratio), and whole plans with and without them."""
+the blend, its exact kinematic check and torque samples, the approximation point, the torques along a
+line), to rounding where sums are reordered or the C library's tanh stands for NumPy's (the segments'
+torque ratio, the blend's torque peaks), and whole plans with and without them."""
 
 import numpy as np
 import pytest
@@ -53,8 +54,9 @@ def _blend_checks(robot, chains, monkeypatch):
 
 @pytest.mark.parametrize("robot_name", ["kr210", "kr210t"])
 def test_comparison_compiled_blend_kinematics_against_numpy_bit_for_bit(paper, robot_name, monkeypatch):
-    """superpose (q, q̇, q̈ of the blend) and blend_kinematic (its exact kinematic violation) give the
-    NumPy path's numbers exactly, phase- and time-synchronous, at starts across and beyond the window."""
+    """superpose (q, q̇, q̈ of the blend), blend_kinematic (its exact kinematic violation) and
+    blend_samples (its torque samples) give the NumPy path's numbers exactly, phase- and time-synchronous,
+    at starts across and beyond the window; blend_peaks (the full violation) to rounding."""
     robot = load_robot(robot_name)
     checks = _blend_checks(robot, _random_chains(robot, paper, 11, 3), monkeypatch)
     assert len(checks) >= 12
@@ -67,9 +69,11 @@ def test_comparison_compiled_blend_kinematics_against_numpy_bit_for_bit(paper, r
         t = np.concatenate([rng.uniform(lo - 0.1, c.t_hi + 0.2, 300), c.ev, [lo, c.t_hi]])
         u = rng.choice(starts, t.size)
         compiled = c._kinematics(t, u), c.kinematic(starts), c.samples(starts)
+        got_violation = [c.violation(compiled[2], j) for j in range(starts.size)]
         chain, c.chain = c.chain, None
         try:
             reference = c._kinematics(t, u), c.kinematic(starts), c.samples(starts)
+            ref_violation = [c.violation(reference[2], j) for j in range(starts.size)]
         finally:
             c.chain = chain
         for got, ref in zip(compiled[0], reference[0]):
@@ -80,8 +84,9 @@ def test_comparison_compiled_blend_kinematics_against_numpy_bit_for_bit(paper, r
         for field in ("t", "q", "qd", "qdd", "corner", "first", "stop", "kinematic"):
             np.testing.assert_array_equal(getattr(got, field), getattr(ref, field), err_msg=field)
         sampled += got.t.size
-        for j in range(starts.size):
-            assert c.violation(got, j) == c.violation(ref, j)
+        # the torque peaks (blend_peaks) to rounding: the C library's tanh against NumPy's (1 ulp apart
+        # for about a quarter of the friction terms)
+        np.testing.assert_allclose(got_violation, ref_violation, rtol=1e-12, atol=1e-14)
     assert sampled > 1000  # torque samples were compared (most blends have kinematically admissible starts)
 
 

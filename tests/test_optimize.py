@@ -268,4 +268,25 @@ def test_workers_after_a_cancelled_wait_and_a_worker_error_answer_the_right_poin
         for t in threads:
             t.join()
         assert out == {10.0 * i: [10.0 * i + k for k in range(5)] for i in range(4)}
+        # a worker that dies is reported once and not given work again: the other one goes on
+        import os
+        import signal
+
+        victim = pool._procs[0]
+        os.kill(victim.pid, signal.SIGKILL)
+        victim.join(5)
+        failures = 0
+        for k in range(6):
+            try:
+                assert pool.evaluate([np.array([0.0, float(k)]), np.array([0.0, k + 0.5])], 0.0, cancelled) \
+                    == [float(k), k + 0.5]
+            except RuntimeError as exc:
+                assert "ended unexpectedly" in str(exc)
+                failures += 1
+        assert failures <= 1 and pool._alive == 1
+        os.kill(pool._procs[1].pid, signal.SIGKILL)
+        pool._procs[1].join(5)
+        with pytest.raises(RuntimeError, match="ended"):
+            for _ in range(3):
+                pool.evaluate([np.array([0.0, 1.0])], 0.0, cancelled)
     assert prob._pool is None

@@ -627,6 +627,8 @@ class _Workers:
         self._idle: "queue.Queue" = queue.Queue()
         self._procs = []
         self._conns = []
+        self._alive = n  # workers not known to have ended
+        self._lock = threading.Lock()
         for _ in range(n):
             mine, theirs = ctx.Pipe()
             proc = ctx.Process(target=_worker_loop, args=(theirs,), daemon=True)
@@ -634,13 +636,15 @@ class _Workers:
             theirs.close()
             self._procs.append(proc)
             self._conns.append(mine)
-            self._idle.put([mine, 0])  # (pipe, answers not read yet)
+            self._idle.put([mine, 0, True])  # (pipe, answers not read yet, alive)
 
     def _take(self, cancelled: threading.Event) -> list:
         import queue
 
         free = []
         while not free:
+            if self._alive == 0:
+                raise RuntimeError("every worker process of the optimizer has ended")
             try:
                 free.append(self._idle.get(timeout=0.05))
             except queue.Empty:
@@ -652,6 +656,15 @@ class _Workers:
             except queue.Empty:
                 return free
 
+    def _give_back(self, slots) -> None:
+        """Return the slots to the idle ones; a dead worker's is dropped (the others go on)."""
+        for slot in slots:
+            if slot[2]:
+                self._idle.put(slot)
+            else:
+                with self._lock:
+                    self._alive -= 1
+
     @staticmethod
     def _receive(slot, cancelled: threading.Event):
         conn = slot[0]
@@ -661,7 +674,8 @@ class _Workers:
                     raise SolveCancelled("the solve was cancelled")
             try:
                 ok, value = conn.recv()
-            except EOFError:
+            except (EOFError, OSError):
+                slot[2] = False  # not given out again
                 raise RuntimeError("a worker process of the optimizer ended unexpectedly") from None
             if slot[1] > 0:  # a cancelled wait's answer
                 slot[1] -= 1
@@ -674,8 +688,7 @@ class _Workers:
         """The candidates at ``points`` [parameter vectors] sampled at ``dt`` [s], in order."""
         slots = self._take(cancelled)
         k = min(len(slots), len(points))
-        for extra in slots[k:]:
-            self._idle.put(extra)
+        self._give_back(slots[k:])
         slots = slots[:k]
         bounds = np.linspace(0, len(points), k + 1).round().astype(int)
         sent = []
@@ -693,9 +706,13 @@ class _Workers:
                     slot[1] += 1
                     raise
             return out
-        finally:
+        except (BrokenPipeError, ConnectionResetError):  # a send to a worker that has ended
             for slot in slots:
-                self._idle.put(slot)
+                if slot[0].closed or not self._procs[self._conns.index(slot[0])].is_alive():
+                    slot[2] = False
+            raise RuntimeError("a worker process of the optimizer ended unexpectedly") from None
+        finally:
+            self._give_back(slots)
 
     def close(self) -> None:
         for conn in self._conns:

@@ -7,8 +7,13 @@
  *                   the arithmetic of Profile.at / _phase_polynomials and _BlendCheck._kinematics)
  *   blend_kinematic the exact kinematic violation of a C_PTP blend per trial start
  *                   (_BlendCheck.kinematic, bit for bit)
+ *   blend_samples   the blend's torque samples per trial start (_BlendCheck.samples, bit for bit)
+ *   blend_peaks     each trial start's full violation from the samples' gear torques
+ *                   (_BlendCheck.violation; to rounding: the C library's tanh, not NumPy's)
+ *   line_gear       the torques A(s) s̈ + B(s) ṡ² + G(s) along a line (bit for bit)
+ *   time_at_position  Profile.time_at_position (bit for bit)
  *   line_worst      the worst torque ratio of one straight-line segment for a double-S profile
- *                   (_LineRatio.acc / .time; equal up to the order of a few sums)
+ *                   (_LineRatio.acc / .time; equal up to the order of a few sums and tanh)
  *
  * Arrays arrive as C-contiguous float64 (int64 for indices) buffers; outputs are written into
  * buffers the caller allocated.  No NumPy headers: the buffer protocol only.  Built without
@@ -121,6 +126,10 @@ static int chain_from(bufs_t *bs, chain_t *c, PyObject *bank, PyObject *t0, PyOb
 {
     c->S = S;
     c->n = n;
+    if (S < 1 || n < 1) {
+        PyErr_SetString(PyExc_ValueError, "_kernels: a chain needs at least one segment and one axis");
+        return -1;
+    }
     if (!(c->bank = borrow(bs, bank, 0, 8, -1, "bank"))) return -1;
     Py_ssize_t P = bs->b[bs->k - 1].len / (8 * PROF_LEN);
     if (!(c->t0 = borrow(bs, t0, 0, 8, S, "t0"))) return -1;
@@ -147,6 +156,10 @@ static PyObject *superpose(PyObject *self, PyObject *args)
     bufs_t bs = {.k = 0};
     chain_t c;
     const double *tt, *uu;
+    if (N < 0) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.superpose: negative sample count");
+        return NULL;
+    }
     double *qq = NULL, *vv, *aa;
     if (chain_from(&bs, &c, bank, t0, dq, pidx, q0, S, n) < 0) goto fail;
     if (!(tt = borrow(&bs, t, 0, 8, N, "t")) || !(uu = borrow(&bs, u, 0, 8, N, "u"))) goto fail;
@@ -442,6 +455,10 @@ static PyObject *blend_peaks(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "nnnOOOOOOOOOOOOdOOdO", &N, &n, &J, &gear_o, &qd_o, &qdd_o, &t_o, &corner_o, &first_o,
                           &stop_o, &kin_o, &u_o, &jm_o, &fc_o, &fv_o, &smoothing, &tmax_o, &gmax_o, &target, &out_o))
         return NULL;
+    if (N < 0 || n < 1 || J < 0) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.blend_peaks: bad sizes");
+        return NULL;
+    }
     bufs_t bs = {.k = 0};
     const double *gear, *qd, *qdd, *t, *kin, *u, *jm, *fc, *fv, *tmax, *gmax;
     const unsigned char *corner;
@@ -456,6 +473,12 @@ static PyObject *blend_peaks(PyObject *self, PyObject *args)
         !(tmax = borrow(&bs, tmax_o, 0, 8, n, "max_motor_torque")) ||
         !(gmax = borrow(&bs, gmax_o, 0, 8, n, "max_gear_torque")) || !(out = borrow(&bs, out_o, 1, 8, J, "out")))
         goto fail;
+    for (Py_ssize_t j = 0; j < J; j++) {
+        if (first[j] < 0 || first[j] > stop[j] || stop[j] > N) {
+            PyErr_SetString(PyExc_ValueError, "_kernels.blend_peaks: a start's samples lie outside the samples");
+            goto fail;
+        }
+    }
     m = malloc(sizeof(double) * (N ? N : 1));
     if (!m) {
         PyErr_NoMemory();
@@ -516,7 +539,7 @@ static PyObject *line_gear(PyObject *self, PyObject *args)
     PyObject *C_o, *s_o, *sd_o, *sdd_o, *out_o;
     Py_ssize_t K, n, N;
     if (!PyArg_ParseTuple(args, "OnnnOOOO", &C_o, &K, &n, &N, &s_o, &sd_o, &sdd_o, &out_o)) return NULL;
-    if (K < 2 || n < 1) {
+    if (K < 2 || K > (1 << 20) || n < 1 || n > 64 || N < 0) {
         PyErr_SetString(PyExc_ValueError, "_kernels.line_gear: bad sizes");
         return NULL;
     }
@@ -610,8 +633,8 @@ static PyObject *line_worst(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "OnnOOdddddii", &table, &K, &n, &coulomb, &omega, &Jk, &Tj, &Tc, &Tv, &il,
                           &m_short, &m_long))
         return NULL;
-    if (K < 2 || n < 1 || m_short < 1 || m_long < 1) {
-        PyErr_SetString(PyExc_ValueError, "_kernels.line_worst: bad sizes");
+    if (K < 2 || K > (1 << 20) || n < 1 || n > 32 || m_short < 1 || m_long < 1) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.line_worst: bad sizes (at most 32 axes)");
         return NULL;
     }
     bufs_t bs = {.k = 0};
@@ -629,11 +652,6 @@ static PyObject *line_worst(PyObject *self, PyObject *args)
     Py_ssize_t best_col = 0;
     double p = 0.0, v = 0.0, a = 0.0;
     double y[64];
-    if (2 * n > 64) {
-        release_all(&bs);
-        PyErr_SetString(PyExc_ValueError, "_kernels.line_worst: at most 32 axes");
-        return NULL;
-    }
     for (int k = 0; k < 7; k++) {
         const double T = d[k], jk = js[k];
         const int keep = (k % 2 == 0) || (k == 3 && cruise) || ((k == 1 || k == 5) && plateau);
@@ -649,8 +667,8 @@ static PyObject *line_worst(PyObject *self, PyObject *args)
                 const double sd = cv[0] + cv[1] * f + cv[2] * f2;
                 const double sdd = ca[0] + ca[1] * f;
                 const double x = s * (double)(K - 1);
-                Py_ssize_t i = (Py_ssize_t)x;
-                if (i > K - 2) i = K - 2;
+                /* the interval (NumPy's int cast and minimum; s < 0 or NaN cannot come from a profile, kept in bounds) */
+                const Py_ssize_t i = !(x >= 0.0) ? 0 : x >= (double)(K - 2) ? K - 2 : (Py_ssize_t)x;
                 const double t = x - (double)i;
                 const double tp[4] = {1.0, t, t * t, t * t * t};
                 const double sdl = sd * il;

@@ -72,8 +72,8 @@ _EPS_DQ = 1e-9  # rad: axes moving less than this do not constrain the profile
 def kernels_enabled() -> bool:
     """Whether the planner runs its compiled inner loops (``viaopt.planning._kernels``, built at install
     where a C compiler is found; ``VIAOPT_KERNELS=0`` in the environment turns them off).  Without them it
-    runs the NumPy twins: the same plans, bit for bit in the blend's kinematics and up to rounding in the
-    segments' torque ratios, a few times slower."""
+    runs the NumPy twins: the same plans, bit for bit in the blend's kinematics and torque samples, up to
+    rounding in the torque ratios (a sum order, the C library's tanh), a few times slower."""
     return _kernels is not None
 
 
@@ -560,7 +560,6 @@ def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: 
         raise ValueError(f"_refine needs at least one bisection level a pass, got {levels}")
     # violating points beyond the bad end, nearest first (from the last pass)
     side = [beyond] if beyond is not None and beyond[1] > 0.0 else []
-    kept = 0  # passes the good end has been kept
     while abs(good - bad) > xtol:
         w = good - bad
         n = 2**levels
@@ -571,19 +570,13 @@ def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: 
             xs = np.concatenate([xs, bad + w * np.asarray(near_bad, dtype=float)])
             near_bad = ()
         estimates = _crossing_estimates(bad, f_bad, side)
-        if f_bad > 0.0 >= f_good and np.isfinite(f_bad) and np.isfinite(f_good):
-            # false position, Illinois-weighted: a good end kept over k passes counts 2^-k of its value
-            estimates.append(bad + w * (f_bad / (f_bad - f_good * 0.5**kept)))
+        if f_bad > 0.0 >= f_good and np.isfinite(f_bad) and np.isfinite(f_good):  # false position
+            estimates.append(bad + w * (f_bad / (f_bad - f_good)))
         inside = [r for r in estimates if _inside(r, bad, w)]
         if inside or estimates:
             r = inside[0] if inside else estimates[-1]
             d = max(0.45 * xtol, abs(w) / (n * 4096.0)) * np.sign(w)  # 2 d below xtol: no pass for a last sliver
-            probes = [r + d * _PROBE_OFFSETS]
-            # the other estimate too, where it differs (the violation's slope often jumps at the crossing)
-            other = [x for x in inside[1:] if abs(x - r) > 64.0 * abs(d)]
-            if other:
-                probes.append(other[0] + d * _PROBE_OFFSETS[1:-1])
-            probes = np.concatenate(probes)
+            probes = r + d * _PROBE_OFFSETS
             xs = np.concatenate([xs, probes[_inside(probes, bad, w)]])
         fx = np.asarray(values(xs), dtype=float)
         order = np.argsort((xs - bad) / w, kind="stable")
@@ -599,7 +592,6 @@ def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: 
         if len(run) < 2 and j - len(run) == 0:
             run += side[:2 - len(run)]
         side = run
-        kept = kept + 1 if j + 1 == pos.size - 1 else 0
         bad, f_bad, good, f_good = pos[j], val[j], pos[j + 1], val[j + 1]
     return float(good)
 
