@@ -67,9 +67,15 @@ def k_vias(name, k):
     return [list(p) for p in pts[1:-1]]
 
 
+def fresh(planner):
+    """A planner with the same options and empty memo caches: every timed plan computes its line tables
+    as an optimizer's candidate (a new point) does, none is reused from the previous repetition."""
+    return type(planner)(planner.options)
+
+
 def measure(robot, planner, start, motions, dt, repeat):
     def full():
-        res = planner.plan(robot, start, motions)
+        res = fresh(planner).plan(robot, start, motions)
         return evaluate_trajectory(robot, res.trajectory, dt=dt)
 
     ev = full()
@@ -86,7 +92,7 @@ def measure(robot, planner, start, motions, dt, repeat):
 
     res = planner.plan(robot, start, motions)
     # interleaved rounds, the best of each: a drift of the machine's speed hits all five alike
-    e, f, fb, p, en = best_of_interleaved([full, floor, batched, lambda: planner.plan(robot, start, motions),
+    e, f, fb, p, en = best_of_interleaved([full, floor, batched, lambda: fresh(planner).plan(robot, start, motions),
                                            lambda: evaluate_trajectory(robot, res.trajectory, dt=dt)], repeat)
     return {"samples": int(s.t.size), "eval_ms": 1e3 * e, "rnea_floor_ms": 1e3 * f, "ratio": e / f,
             "rnea_batched_ms": 1e3 * fb, "plan_ms": 1e3 * p, "energy_ms": 1e3 * en,

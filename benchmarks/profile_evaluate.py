@@ -35,6 +35,7 @@ def parts(robot, planner, start, motions, repeat):
     try:
         for _ in range(repeat):
             seg_time[0] = 0.0
+            planner.__dict__.pop("_line_cache", None)  # every repetition a new point: no line table reused
             t0 = time.perf_counter()
             res = planner.plan(robot, start, motions)
             t1 = time.perf_counter()
