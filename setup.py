@@ -9,4 +9,4 @@ plans; ``docs/model.md``).
 from setuptools import Extension, setup
 
 setup(ext_modules=[Extension("viaopt.planning._kernels", sources=["viaopt/planning/_kernels.c"],
-                             extra_compile_args=["-O2", "-ffp-contract=off"], optional=True)])
+                             extra_compile_args=["-O3", "-ffp-contract=off"], optional=True)])
