@@ -166,3 +166,36 @@ def test_comparison_compiled_time_at_position_and_line_torques_against_numpy(pap
             np.testing.assert_array_equal(x, y)
         checked += t.size
     assert checked > 5000
+
+
+def test_comparison_compiled_adaptation_roots_against_scipy_brentq(paper):
+    """The segments' torque adaptation with its roots found by SciPy's brentq on the compiled ratio in
+    one call (line_root) and by scipy.optimize.brentq calling the ratio from Python: the same
+    acceleration scales, time stretches, ratios and profiles, bit for bit, for both kinds of adaptation."""
+    traj, _ = paper
+    rng = np.random.default_rng(5)
+    kinds = {}
+    for robot, (qa0, qb0) in ((load_robot(r), ab) for r in ("kr210", "kr16", "kr210c") for ab in traj.values()):
+        for k in range(40):
+            qa = np.clip(qa0 + rng.normal(0, 0.3, qa0.size), robot.q_min + 1e-6, robot.q_max - 1e-6)
+            qb = np.clip(qb0 + rng.normal(0, 0.3, qa0.size), robot.q_min + 1e-6, robot.q_max - 1e-6)
+            if k % 2:
+                qb = 0.5 * (qa + qb)
+            vel, acc = float(rng.uniform(30, 100)), float(rng.uniform(50, 100))
+            compiled, reference = ControllerPlanner(), ControllerPlanner()
+            reference._compiled_roots = False
+            outs = []
+            for planner in (compiled, reference):
+                try:
+                    outs.append(planner.plan_segment(robot, qa, qb, vel, acc))
+                except Exception as exc:  # a static overload: both must refuse alike
+                    outs.append(repr(exc))
+            a, b = outs
+            if isinstance(a, str) or isinstance(b, str):
+                assert a == b
+                continue
+            kinds[a.adaptation] = kinds.get(a.adaptation, 0) + 1
+            assert (a.adaptation, a.kappa, a.lam, a.ratio, a.limiting_axis) == \
+                (b.adaptation, b.kappa, b.lam, b.ratio, b.limiting_axis)
+            np.testing.assert_array_equal(a.profile.durations, b.profile.durations)
+    assert kinds.get("acceleration-scale", 0) >= 20 and kinds.get("time-scale", 0) >= 1, kinds

@@ -624,26 +624,12 @@ static PyObject *time_at_position(PyObject *self, PyObject *args)
 
 /* ---------------------------------------------------------------- line_worst */
 
-static PyObject *line_worst(PyObject *self, PyObject *args)
+/* The worst ratio (and its column) over the phase-locked samples of the profile with phases
+   [Tj, Tc, Tj, Tv, Tj, Tc, Tj] and jerk Jk, stretched in time by 1/il (_LineRatio._samples/_worst). */
+static void line_worst_core(const double *tab, Py_ssize_t K, Py_ssize_t n, const double *fc, const double *om,
+                            double Jk, double Tj, double Tc, double Tv, double il, int m_short, int m_long,
+                            double *best_out, Py_ssize_t *col_out)
 {
-    PyObject *table, *coulomb, *omega;
-    Py_ssize_t K, n;
-    double Jk, Tj, Tc, Tv, il;
-    int m_short, m_long;
-    if (!PyArg_ParseTuple(args, "OnnOOdddddii", &table, &K, &n, &coulomb, &omega, &Jk, &Tj, &Tc, &Tv, &il,
-                          &m_short, &m_long))
-        return NULL;
-    if (K < 2 || K > (1 << 20) || n < 1 || n > 32 || m_short < 1 || m_long < 1) {
-        PyErr_SetString(PyExc_ValueError, "_kernels.line_worst: bad sizes (at most 32 axes)");
-        return NULL;
-    }
-    bufs_t bs = {.k = 0};
-    const double *tab, *fc, *om;
-    if (!(tab = borrow(&bs, table, 0, 8, (K - 1) * 16 * 2 * n, "table")) ||
-        !(fc = borrow(&bs, coulomb, 0, 8, n, "coulomb")) || !(om = borrow(&bs, omega, 0, 8, n, "omega_s"))) {
-        release_all(&bs);
-        return NULL;
-    }
     const double d[7] = {Tj, Tc, Tj, Tv, Tj, Tc, Tj};
     const double js[7] = {Jk, 0.0, -Jk, 0.0, -Jk, 0.0, Jk};
     const int plateau = Tc > 0.0, cruise = Tv > 0.0;
@@ -699,8 +685,179 @@ static PyObject *line_worst(PyObject *self, PyObject *args)
         v = v + a * T + jk * T * T / 2;
         a = a + jk * T;
     }
+    *best_out = best;
+    *col_out = best_col;
+}
+
+static PyObject *line_worst(PyObject *self, PyObject *args)
+{
+    PyObject *table, *coulomb, *omega;
+    Py_ssize_t K, n;
+    double Jk, Tj, Tc, Tv, il;
+    int m_short, m_long;
+    if (!PyArg_ParseTuple(args, "OnnOOdddddii", &table, &K, &n, &coulomb, &omega, &Jk, &Tj, &Tc, &Tv, &il,
+                          &m_short, &m_long))
+        return NULL;
+    if (K < 2 || K > (1 << 20) || n < 1 || n > 32 || m_short < 1 || m_long < 1) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.line_worst: bad sizes (at most 32 axes)");
+        return NULL;
+    }
+    bufs_t bs = {.k = 0};
+    const double *tab, *fc, *om;
+    if (!(tab = borrow(&bs, table, 0, 8, (K - 1) * 16 * 2 * n, "table")) ||
+        !(fc = borrow(&bs, coulomb, 0, 8, n, "coulomb")) || !(om = borrow(&bs, omega, 0, 8, n, "omega_s"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    double best;
+    Py_ssize_t best_col;
+    line_worst_core(tab, K, n, fc, om, Jk, Tj, Tc, Tv, il, m_short, m_long, &best, &best_col);
     release_all(&bs);
     return Py_BuildValue("(dn)", best, best_col % n);
+}
+
+/* ---------------------------------------------------------------- line_root */
+
+/* double_s_phases(1, V, A, J) of profiles.py: the same operations in the same order. */
+static void unit_phases(double V, double A, double J, double *Tj_o, double *Tc_o, double *Tv_o)
+{
+    const double distance = 1.0;
+    double Tj, Ta, Tv;
+    if (V * J >= A * A) {
+        Tj = A / J;
+        Ta = Tj + V / A;
+    } else {
+        Tj = sqrt(V / J);
+        Ta = 2 * Tj;
+    }
+    Tv = distance / V - Ta;
+    if (Tv <= 0.0) {
+        Tv = 0.0;
+        if (distance >= 2 * pow(A, 3.0) / pow(J, 2.0)) {
+            Tj = A / J;
+            Ta = 0.5 * (Tj + sqrt(Tj * Tj + 4 * distance / A));
+        } else {
+            Tj = pow(distance / (2 * J), 1.0 / 3.0);
+            Ta = 2 * Tj;
+        }
+    }
+    const double tc = Ta - 2 * Tj;
+    *Tj_o = Tj;
+    *Tc_o = (0.0 > tc) ? 0.0 : tc; /* Python's max(tc, 0.0) */
+    *Tv_o = Tv;
+}
+
+typedef struct {
+    const double *tab, *fc, *om;
+    Py_ssize_t K, n;
+    int m_short, m_long, mode; /* mode 0: acceleration scale x; 1: time stretch x of the base phases */
+    double V, A, J, Tj, Tc, Tv, end, target;
+    double lo, hi, f_lo, f_hi; /* the bracket's ends and their known violations (NaN: not known) */
+    double last_x, last_best;  /* the last evaluation (the root, where brentq ends on one) */
+    Py_ssize_t last_col;
+    int nan;
+} root_args_t;
+
+/* The violation _adapt hands to brentq: fast.acc(x)[0] - target or fast.time(x)[0] - target. */
+static double root_violation(double x, void *p)
+{
+    root_args_t *r = p;
+    double Tj, Tc, Tv, il;
+    if (x == r->lo && !isnan(r->f_lo)) return r->f_lo; /* known to the caller already */
+    if (x == r->hi && !isnan(r->f_hi)) return r->f_hi;
+    if (r->mode == 0) {
+        unit_phases(r->V, r->A * x, r->J, &Tj, &Tc, &Tv);
+        il = 1.0;
+    } else {
+        Tj = r->Tj;
+        Tc = r->Tc;
+        Tv = r->Tv;
+        il = 1.0 / x;
+    }
+    double best;
+    Py_ssize_t col;
+    line_worst_core(r->tab, r->K, r->n, r->fc, r->om, r->J, Tj, Tc, Tv, il, r->m_short, r->m_long, &best, &col);
+    r->last_x = x;
+    r->last_best = best;
+    r->last_col = col;
+    const double v = (best >= r->end ? best : r->end) - r->target;
+    if (isnan(v)) r->nan = 1;
+    return v;
+}
+
+/* SciPy's own brentq (scipy.optimize.cython_optimize exports it), the routine scipy.optimize.brentq runs */
+typedef double (*root_callback_t)(double, void *);
+typedef struct {
+    int funcalls;
+    int iterations;
+    int error_num;
+    double root;
+} zeros_full_output_t;
+typedef double (*brentq_t)(root_callback_t, double, double, void *, double, double, int, zeros_full_output_t *);
+static brentq_t scipy_brentq = NULL;
+
+static int load_brentq(void)
+{
+    if (scipy_brentq) return 0;
+    PyObject *mod = PyImport_ImportModule("scipy.optimize.cython_optimize._zeros");
+    if (!mod) return -1;
+    PyObject *capi = PyObject_GetAttrString(mod, "__pyx_capi__");
+    Py_DECREF(mod);
+    if (!capi) return -1;
+    PyObject *cap = PyDict_GetItemString(capi, "brentq"); /* borrowed */
+    if (!cap || !PyCapsule_CheckExact(cap)) {
+        Py_DECREF(capi);
+        PyErr_SetString(PyExc_ImportError, "scipy.optimize.cython_optimize exports no brentq");
+        return -1;
+    }
+    scipy_brentq = (brentq_t)PyCapsule_GetPointer(cap, PyCapsule_GetName(cap));
+    Py_DECREF(capi);
+    return scipy_brentq ? 0 : -1;
+}
+
+static PyObject *line_root(PyObject *self, PyObject *args)
+{
+    PyObject *table, *coulomb, *omega;
+    root_args_t r = {0};
+    double lo, hi, xtol, rtol;
+    int maxiter;
+    if (!PyArg_ParseTuple(args, "OnnOOiiiddddddddddddddi", &table, &r.K, &r.n, &coulomb, &omega, &r.m_short,
+                          &r.m_long, &r.mode, &r.V, &r.A, &r.J, &r.Tj, &r.Tc, &r.Tv, &r.end, &r.target, &lo, &hi,
+                          &r.f_lo, &r.f_hi, &xtol, &rtol, &maxiter))
+        return NULL;
+    r.lo = lo;
+    r.hi = hi;
+    r.last_x = NAN;
+    if (r.K < 2 || r.K > (1 << 20) || r.n < 1 || r.n > 32 || r.m_short < 1 || r.m_long < 1 || r.mode < 0 ||
+        r.mode > 1) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.line_root: bad sizes or mode");
+        return NULL;
+    }
+    if (load_brentq() < 0) return NULL;
+    bufs_t bs = {.k = 0};
+    if (!(r.tab = borrow(&bs, table, 0, 8, (r.K - 1) * 16 * 2 * r.n, "table")) ||
+        !(r.fc = borrow(&bs, coulomb, 0, 8, r.n, "coulomb")) || !(r.om = borrow(&bs, omega, 0, 8, r.n, "omega_s"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    zeros_full_output_t out = {0};
+    const double root = scipy_brentq(root_violation, lo, hi, &r, xtol, rtol, maxiter, &out);
+    release_all(&bs);
+    if (r.nan) {
+        PyErr_SetString(PyExc_ValueError, "The function value is NaN");
+        return NULL;
+    }
+    if (out.error_num == -1) {
+        PyErr_SetString(PyExc_ValueError, "f(a) and f(b) must have different signs");
+        return NULL;
+    }
+    if (out.error_num == -2) {
+        PyErr_Format(PyExc_RuntimeError, "Failed to converge after %d iterations, value is %g", maxiter, root);
+        return NULL;
+    }
+    if (r.last_x == root) /* the root's own evaluation, for the caller's memo */
+        return Py_BuildValue("(didn)", root, out.funcalls, r.last_best, r.last_col % r.n);
+    return Py_BuildValue("(diOO)", root, out.funcalls, Py_None, Py_None);
 }
 
 static PyMethodDef methods[] = {
@@ -724,6 +881,12 @@ static PyMethodDef methods[] = {
     {"time_at_position", time_at_position, METH_VARARGS,
      "time_at_position(record, durations, p): Profile.time_at_position of a profile record and its 7 phase "
      "durations (bit for bit)."},
+    {"line_root", line_root, METH_VARARGS,
+     "line_root(table, K, n, coulomb, omega_s, m_short, m_long, mode, V, A, J, Tj, Tc, Tv, end, target, lo, hi, "
+     "f_lo, f_hi, xtol, rtol, maxiter): (root, calls, worst ratio at the root, its axis) of the adaptation's "
+     "violation by SciPy's brentq: mode 0 the acceleration scale of double_s(1, V, A x, J), mode 1 the time "
+     "stretch x of the phases (Tj, Tc, Tv); f_lo, f_hi the ends' violations where known (else NaN); the ratio and "
+     "axis None where brentq did not end on an evaluation."},
     {"line_worst", line_worst, METH_VARARGS,
      "line_worst(table, K, n, coulomb, omega_s, J, Tj, Tc, Tv, il, m_short, m_long): (worst ratio, axis) "
      "of a straight-line segment's phase-locked samples, the profile stretched in time by 1/il."},

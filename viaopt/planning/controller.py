@@ -174,6 +174,9 @@ class ControllerPlanner:
     #: The same for the torque crossing, whose trial starts cost RNEA over their samples (fewer points a pass:
     #: over the optimizer's T1 candidates 2 levels check about a quarter fewer samples than 3).
     _torque_bisection_levels = 2
+    #: The adaptation's roots by SciPy's brentq with the function evaluated in C (bit for bit the roots of
+    #: scipy.optimize.brentq on the compiled ratio; False: the latter, the comparison tests' reference).
+    _compiled_roots = True
     #: Find the kinematic limits' crossing first (exact check, no torques), then check the torques at it
     #: and at the scan's starts above it (False: every bisection step checks the torques too; the
     #: reference of the comparison tests).
@@ -282,9 +285,11 @@ class ControllerPlanner:
                 f"axis A{i + 1}: static torque {static.max():.0%} of its limit at s = {coeffs.s[k]:.2f} "
                 f"of the motion from {np.round(np.degrees(q_a), 2).tolist()} deg: payload too heavy for this pose")
 
+        roots = (lambda lo, hi: fast.root("acc", lo, hi, target), lambda lo, hi: fast.root("time", lo, hi, target)) \
+            if _kernels is not None and self._compiled_roots else (None, None)
         how, prof, kappa, lam = _adapt(base, lambda kappa: double_s(1.0, V, A * kappa, J),
                                        lambda kappa: fast.acc(kappa)[0] - target,
-                                       lambda lam: fast.time(lam)[0] - target, ax1)
+                                       lambda lam: fast.time(lam)[0] - target, ax1, *roots)
         ratio, axis = fast.acc(kappa) if how == "acceleration-scale" else fast.time(lam)
         return _SegPlan(q_a, dq, prof, coeffs, leading + 1, "torque", how, axis + 1, kappa, lam, ratio)
 
@@ -974,6 +979,26 @@ class _LineRatio:
         object.__setattr__(coeffs, "_ratio_tables", (robot, temperature_C, dq.copy(),
                                                      (self.table, self.coulomb, self.omega_s, self.end)))
 
+    def root(self, mode: str, lo: float, hi: float, target: float) -> float:
+        """The root of ``acc(x)[0] − target`` (``mode`` "acc") or ``time(x)[0] − target`` ("time") in
+        [lo, hi] by SciPy's brentq (xtol = rtol = 1e-12), its function evaluated compiled: the root
+        :func:`_adapt` finds with :func:`scipy.optimize.brentq` on these methods, bit for bit."""
+        if self.base_phases is None:
+            self.acc(1.0)
+        Tj, Tc, Tv = self.base_phases
+        memo = self.memo_acc if mode == "acc" else self.memo_time
+
+        def known(x):  # an end's violation already evaluated (brentq starts with both ends)
+            hit = memo.get(x)
+            return hit[0] - target if hit is not None else float("nan")
+
+        root, _, ratio, axis = _kernels.line_root(
+            self.table, self.K, self.n, self.coulomb, self.omega_s, *self.m, 0 if mode == "acc" else 1, self.V,
+            self.A, self.J, Tj, Tc, Tv, self.end[0], target, lo, hi, known(lo), known(hi), 1e-12, 1e-12, 100)
+        if ratio is not None and root not in memo:
+            memo[root] = (ratio, axis) if ratio >= self.end[0] else self.end
+        return root
+
     def _compiled(self, phases, il: float) -> tuple[float, int]:
         """:meth:`_worst` of the profile with phases ``(Tj, Tc, Tv)``, stretched by 1/``il``, compiled."""
         r, axis = _kernels.line_worst(self.table, self.K, self.n, self.coulomb, self.omega_s, self.J, *phases, il,
@@ -1083,18 +1108,19 @@ def _phase_samples(m_short: int, m_long: int, plateau: bool, cruise: bool) -> np
     return out
 
 
-def _adapt(base, with_acc_scale, acc_violation, time_violation, axis: int):
+def _adapt(base, with_acc_scale, acc_violation, time_violation, axis: int, acc_root=None, time_root=None):
     """The per-segment torque adaptation: the faster of (a) one acceleration scale κ and (b) one
     uniform time stretch λ that bring the segment's worst point to the target (continuous roots).
 
     ``with_acc_scale(κ)`` builds the profile with accelerations × κ; ``acc_violation(κ)`` is the
     worst torque ratio of that profile minus the target, ``time_violation(λ)`` the same for
     ``base.scaled_in_time(λ)`` (both called repeatedly at the same arguments: memoize them).
-    Returns (how, profile, κ, λ)."""
+    ``acc_root(lo, hi)``, ``time_root(lo, hi)``: where given, the brentq roots of those two in [lo, hi]
+    (the compiled path, :meth:`_LineRatio.root`).  Returns (how, profile, κ, λ)."""
     candidates = []
     k_lo = 1e-4
     if acc_violation(k_lo) < 0:
-        kappa = brentq(acc_violation, k_lo, 1.0, xtol=1e-12, rtol=1e-12)
+        kappa = acc_root(k_lo, 1.0) if acc_root else brentq(acc_violation, k_lo, 1.0, xtol=1e-12, rtol=1e-12)
         candidates.append(("acceleration-scale", with_acc_scale(kappa), kappa, 1.0))
 
     # only worth solving if the stretch that matches the acceleration-scale duration is admissible
@@ -1105,7 +1131,7 @@ def _adapt(base, with_acc_scale, acc_violation, time_violation, axis: int):
         while time_violation(lam_hi) > 0 and lam_hi < 1e4:
             lam_hi *= 2.0
         if time_violation(lam_hi) <= 0:
-            lam = brentq(time_violation, 1.0, lam_hi, xtol=1e-12, rtol=1e-12)
+            lam = time_root(1.0, lam_hi) if time_root else brentq(time_violation, 1.0, lam_hi, xtol=1e-12, rtol=1e-12)
             candidates.append(("time-scale", base.scaled_in_time(lam), 1.0, lam))
     if not candidates:
         raise PlanningError(f"axis A{axis + 1}: no admissible profile within the torque limits")
