@@ -979,10 +979,11 @@ class _LineRatio:
         object.__setattr__(coeffs, "_ratio_tables", (robot, temperature_C, dq.copy(),
                                                      (self.table, self.coulomb, self.omega_s, self.end)))
 
-    def root(self, mode: str, lo: float, hi: float, target: float) -> float:
+    def root(self, mode: str, lo: float, hi: float, target: float) -> float | None:
         """The root of ``acc(x)[0] − target`` (``mode`` "acc") or ``time(x)[0] − target`` ("time") in
         [lo, hi] by SciPy's brentq (xtol = rtol = 1e-12), its function evaluated compiled: the root
-        :func:`_adapt` finds with :func:`scipy.optimize.brentq` on these methods, bit for bit."""
+        :func:`_adapt` finds with :func:`scipy.optimize.brentq` on these methods, bit for bit.  None
+        where SciPy does not export its brentq (``scipy.optimize.cython_optimize``)."""
         if self.base_phases is None:
             self.acc(1.0)
         Tj, Tc, Tv = self.base_phases
@@ -992,9 +993,12 @@ class _LineRatio:
             hit = memo.get(x)
             return hit[0] - target if hit is not None else float("nan")
 
-        root, _, ratio, axis = _kernels.line_root(
-            self.table, self.K, self.n, self.coulomb, self.omega_s, *self.m, 0 if mode == "acc" else 1, self.V,
-            self.A, self.J, Tj, Tc, Tv, self.end[0], target, lo, hi, known(lo), known(hi), 1e-12, 1e-12, 100)
+        try:
+            root, _, ratio, axis = _kernels.line_root(
+                self.table, self.K, self.n, self.coulomb, self.omega_s, *self.m, 0 if mode == "acc" else 1, self.V,
+                self.A, self.J, Tj, Tc, Tv, self.end[0], target, lo, hi, known(lo), known(hi), 1e-12, 1e-12, 100)
+        except ImportError:  # a SciPy without cython_optimize's brentq: the caller runs scipy.optimize.brentq
+            return None
         if ratio is not None and root not in memo:
             memo[root] = (ratio, axis) if ratio >= self.end[0] else self.end
         return root
@@ -1116,11 +1120,14 @@ def _adapt(base, with_acc_scale, acc_violation, time_violation, axis: int, acc_r
     worst torque ratio of that profile minus the target, ``time_violation(λ)`` the same for
     ``base.scaled_in_time(λ)`` (both called repeatedly at the same arguments: memoize them).
     ``acc_root(lo, hi)``, ``time_root(lo, hi)``: where given, the brentq roots of those two in [lo, hi]
-    (the compiled path, :meth:`_LineRatio.root`).  Returns (how, profile, κ, λ)."""
+    (the compiled path, :meth:`_LineRatio.root`; None: :func:`scipy.optimize.brentq` runs instead).
+    Returns (how, profile, κ, λ)."""
     candidates = []
     k_lo = 1e-4
     if acc_violation(k_lo) < 0:
-        kappa = acc_root(k_lo, 1.0) if acc_root else brentq(acc_violation, k_lo, 1.0, xtol=1e-12, rtol=1e-12)
+        kappa = acc_root(k_lo, 1.0) if acc_root else None
+        if kappa is None:
+            kappa = brentq(acc_violation, k_lo, 1.0, xtol=1e-12, rtol=1e-12)
         candidates.append(("acceleration-scale", with_acc_scale(kappa), kappa, 1.0))
 
     # only worth solving if the stretch that matches the acceleration-scale duration is admissible
@@ -1131,7 +1138,9 @@ def _adapt(base, with_acc_scale, acc_violation, time_violation, axis: int, acc_r
         while time_violation(lam_hi) > 0 and lam_hi < 1e4:
             lam_hi *= 2.0
         if time_violation(lam_hi) <= 0:
-            lam = time_root(1.0, lam_hi) if time_root else brentq(time_violation, 1.0, lam_hi, xtol=1e-12, rtol=1e-12)
+            lam = time_root(1.0, lam_hi) if time_root else None
+            if lam is None:
+                lam = brentq(time_violation, 1.0, lam_hi, xtol=1e-12, rtol=1e-12)
             candidates.append(("time-scale", base.scaled_in_time(lam), 1.0, lam))
     if not candidates:
         raise PlanningError(f"axis A{axis + 1}: no admissible profile within the torque limits")
