@@ -429,8 +429,7 @@ class ControllerPlanner:
         # where the kinematic crossing breaks a torque limit the torque crossing usually lies just above it
         near = _NEAR_KINEMATIC_CROSSING if it == pts.size - 1 and ik is not None else ()
         th = _refine(values, pts[it], pts[it - 1], c.violation(smp, it), c.violation(smp, it - 1), xtol,
-                     self._torque_bisection_levels, below,
-                     near)
+                     self._torque_bisection_levels, below, near)
         return t_b + th * span, None
 
     # ------------------------------------------------------------------ sequence
