@@ -216,6 +216,12 @@ class ControllerPlanner:
     #: neighbourhood checks, re-plan the same lines at other overrides).
     _LINE_CACHE_SIZE = 256
 
+    def __getstate__(self):
+        """A pickled planner (e.g. sent to a batch worker) leaves its line-table memo behind."""
+        state = dict(self.__dict__)
+        state.pop("_line_cache", None)
+        return state
+
     def _line_coefficients(self, robot: Robot, q_a: np.ndarray, dq: np.ndarray) -> dyn.LineCoefficients:
         """:func:`dyn.line_coefficients` of the line, memoized by robot, start, displacement and grid."""
         cache = self.__dict__.setdefault("_line_cache", {})
