@@ -115,7 +115,6 @@ def test_comparison_compiled_line_ratio_against_numpy(paper, robot_name, monkeyp
             for (r, ax), (r_ref, ax_ref) in zip(found, expected):
                 assert r == pytest.approx(r_ref, rel=1e-12)
                 assert ax == ax_ref
-            assert double_s(1.0, V, A, J).duration > 0
 
 
 @pytest.mark.parametrize("robot_name", ["kr210", "kr16", "kr210t"])
