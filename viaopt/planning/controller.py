@@ -819,24 +819,25 @@ class _BlendCheck:
         v = float(smp.kinematic[j])
         if v > 0 or self.target is None or smp.stop[j] == smp.first[j]:
             return v
-        if j not in smp.full and self.chain is not None:  # compiled: every sample belongs to an open start
-            robot, n = self.robot, self.q0.size
-            q, qd, qdd = smp.q, smp.qd, smp.qdd
-            gear = np.ascontiguousarray(dyn.gear_torques(robot, q, qd, qdd))
-            fc, fv = robot.friction(self.temperature_C)
-            out = np.full(smp.first.size, np.nan)
-            _kernels.blend_peaks(smp.t.size, n, smp.first.size, gear, qd, qdd, smp.t, smp.corner, smp.first, smp.stop,
-                                 smp.kinematic, *_axis_arrays(robot, n, fc, fv), self.target, out)
-            open_ = np.flatnonzero(smp.stop > smp.first)
-            smp.full.update(zip(open_.tolist(), out[open_].tolist()))
         if j not in smp.full:
             open_ = np.flatnonzero(smp.stop > smp.first)
-            idx = np.concatenate([np.arange(smp.first[i], smp.stop[i]) for i in open_])
-            st = dyn.motor_state(self.robot, smp.q[idx], smp.qd[idx], smp.qdd[idx], self.temperature_C)
-            tr = dyn.torque_ratio(self.robot, st.tau, st.gear).max(axis=1) / self.target
-            lengths = smp.stop[open_] - smp.first[open_]
-            g = np.repeat(np.arange(open_.size), lengths)
-            peaks = np.maximum(_group_peaks(smp.t[idx], tr, g, smp.corner[idx]) - 1.0, smp.kinematic[open_])
+            robot = self.robot
+            if self.chain is not None:  # compiled; every sample belongs to an open start
+                n = self.q0.size
+                q, qd, qdd = smp.q, smp.qd, smp.qdd
+                gear = np.ascontiguousarray(dyn.gear_torques(robot, q, qd, qdd))
+                fc, fv = robot.friction(self.temperature_C)
+                out = np.full(smp.first.size, np.nan)
+                _kernels.blend_peaks(smp.t.size, n, smp.first.size, gear, qd, qdd, smp.t, smp.corner, smp.first,
+                                     smp.stop, smp.kinematic, *_axis_arrays(robot, n, fc, fv), self.target, out)
+                peaks = out[open_]
+            else:
+                idx = np.concatenate([np.arange(smp.first[i], smp.stop[i]) for i in open_])
+                st = dyn.motor_state(robot, smp.q[idx], smp.qd[idx], smp.qdd[idx], self.temperature_C)
+                tr = dyn.torque_ratio(robot, st.tau, st.gear).max(axis=1) / self.target
+                lengths = smp.stop[open_] - smp.first[open_]
+                g = np.repeat(np.arange(open_.size), lengths)
+                peaks = np.maximum(_group_peaks(smp.t[idx], tr, g, smp.corner[idx]) - 1.0, smp.kinematic[open_])
             smp.full.update(zip(open_.tolist(), peaks.tolist()))
         return smp.full[j]
 
