@@ -48,8 +48,12 @@ class Profile:
 
     @property
     def duration(self) -> float:
-        """Total duration [s]."""
-        return float(self.durations.sum())
+        """Total duration [s] (the seven phases summed as numpy sums them; cached)."""
+        d = self.__dict__.get("_dur")
+        if d is None:
+            d = float(self.durations.sum())
+            object.__setattr__(self, "_dur", d)
+        return d
 
     @property
     def boundaries(self) -> np.ndarray:

@@ -96,7 +96,17 @@ def counterbalance_torque(robot: Robot, q) -> np.ndarray:
 
 def gear_torques(robot: Robot, q, qd, qdd) -> np.ndarray:
     """Gear output torques ``M q̈ + c + g − tau_cb`` [N·m, joint side]."""
-    return rnea(robot, q, qd, qdd) - counterbalance_torque(robot, q)
+    out = rnea(robot, q, qd, qdd)
+    _subtract_counterbalance(robot, out, q)
+    return out
+
+
+def _subtract_counterbalance(robot: Robot, out: np.ndarray, q) -> None:
+    """``out −= counterbalance_torque(robot, q)`` in place, on the balanced axis' column alone (the
+    other columns would subtract zeros: the same numbers)."""
+    cb = robot.counterbalance
+    if cb is not None:
+        out[..., cb.axis] -= cb.torque(np.asarray(q, dtype=float)[..., cb.axis])
 
 
 def friction_torque(robot: Robot, omega, temperature_C: float | None = None,
@@ -256,7 +266,7 @@ def line_coefficients(robot: Robot, q_a, dq, n_grid: int = 33) -> LineCoefficien
     G *= sign
     B *= sign
     A *= sign
-    G -= counterbalance_torque(robot, Q)
+    _subtract_counterbalance(robot, G, Q)
     return LineCoefficients(s=s, A=A, B=B, G=G, dq=dq)
 
 
