@@ -118,6 +118,47 @@ def test_comparison_compiled_line_ratio_against_numpy(paper, robot_name, monkeyp
 
 
 @pytest.mark.parametrize("robot_name", ["kr210", "kr16", "kr210t"])
+def test_comparison_compiled_line_table_against_numpy_bit_for_bit(paper, robot_name, monkeypatch):
+    """line_table (a line's Hermite coefficients and the segment's ratio table, Coulomb ratios, speed
+    scales and end sample) gives the NumPy code's numbers exactly, on random lines and grids, with and
+    without a motor temperature; on an unevenly spaced grid it declines and NumPy builds them."""
+    robot = load_robot(robot_name)
+    traj, _ = paper
+    rng = np.random.default_rng(12)
+    built = 0
+    for qa, qb in list(traj.values()) * 3:
+        qa = np.clip(qa + rng.normal(0.0, 0.2, qa.size), robot.q_min + 1e-6, robot.q_max - 1e-6)
+        qb = np.clip(qb + rng.normal(0.0, 0.2, qa.size), robot.q_min + 1e-6, robot.q_max - 1e-6)
+        dq = qb - qa
+        for n_grid in (3, 17, 33):
+            for temperature in (None, 60.0):
+                got_c = dyn.line_coefficients(robot, qa, dq, n_grid)
+                ref_c = dyn.line_coefficients(robot, qa, dq, n_grid)
+                got = ctl._LineRatio(robot, dq, got_c, 1.0, 1.0, 1.0, 4, 8, temperature)
+                monkeypatch.setattr(ctl, "_kernels", None)
+                ref = ctl._LineRatio(robot, dq, ref_c, 1.0, 1.0, 1.0, 4, 8, temperature)
+                monkeypatch.setattr(ctl, "_kernels", KERNELS)
+                assert "_C" in got_c.__dict__  # the compiled call made the coefficients too
+                np.testing.assert_array_equal(got_c._C, ref_c._poly())
+                for x, y in ((got.table, ref.table), (got.coulomb, ref.coulomb), (got.omega_s, ref.omega_s)):
+                    np.testing.assert_array_equal(x, y)
+                assert got.end == ref.end and isinstance(got.end[1], int)
+                built += 1
+    assert built == 3 * len(traj) * 6
+    # an uneven grid: the kernel declines, the NumPy path (np.gradient) builds the same object
+    coeffs = dyn.line_coefficients(robot, qa, dq)
+    s = np.concatenate([[0.0, 0.01], np.linspace(0.02, 1.0, coeffs.s.size - 2)])
+    uneven = dyn.LineCoefficients(s=s, A=coeffs.A, B=coeffs.B, G=coeffs.G, dq=coeffs.dq)
+    u, jm, fc, fv, smoothing, tmax, gmax = ctl._axis_arrays(robot, dq.size, *robot.friction(None))
+    K, n = s.size, dq.size
+    assert KERNELS.line_table(coeffs.A, coeffs.B, coeffs.G, s, K, n, gmax, u, tmax, jm, fc, fv, dq, smoothing,
+                              np.empty((K - 1, 4, 3 * n)), np.empty((K - 1, 16, 2 * n)), np.empty(n),
+                              np.empty(n)) is None
+    got = ctl._LineRatio(robot, dq, uneven, 1.0, 1.0, 1.0, 4, 8, None)
+    np.testing.assert_array_equal(got.table[:, 0, :n], uneven._poly()[:, 0, :n] / robot.max_gear_torque)
+
+
+@pytest.mark.parametrize("robot_name", ["kr210", "kr16", "kr210t"])
 def test_comparison_plans_with_and_without_kernels(paper, robot_name, monkeypatch):
     """Whole plans (torque adaptation, C_PTP blends) with the compiled loops and with the NumPy
     fallback: the same motions, travel times within the blend search's tolerance (1e-6 of a blend's

@@ -12,6 +12,7 @@
  *                   (_BlendCheck.violation; to rounding: the C library's tanh, not NumPy's)
  *   line_gear       the torques A(s) s̈ + B(s) ṡ² + G(s) along a line (bit for bit)
  *   time_at_position  Profile.time_at_position (bit for bit)
+ *   line_table      LineCoefficients._poly and _LineRatio's ratio table of one line (bit for bit)
  *   line_worst      the worst torque ratio of one straight-line segment for a double-S profile
  *                   (_LineRatio.acc / .time; equal up to the order of a few sums and tanh)
  *
@@ -622,6 +623,117 @@ static PyObject *time_at_position(PyObject *self, PyObject *args)
     return PyFloat_FromDouble(result);
 }
 
+/* ---------------------------------------------------------------- line_table */
+
+/* What _LineRatio keeps of one line: LineCoefficients._poly (the Hermite coefficients, _gradient's
+   formulas for an equally spaced grid) and the ratio table built from them, the same operations in
+   the same order as the NumPy code, so bit for bit. */
+static PyObject *line_table(PyObject *self, PyObject *args)
+{
+    PyObject *A_o, *B_o, *G_o, *s_o, *gmax_o, *u_o, *tmax_o, *jm_o, *fc_o, *fv_o, *dq_o, *C_o, *tab_o, *coul_o, *om_o;
+    Py_ssize_t K, n;
+    double smoothing;
+    if (!PyArg_ParseTuple(args, "OOOOnnOOOOOOOdOOOO", &A_o, &B_o, &G_o, &s_o, &K, &n, &gmax_o, &u_o, &tmax_o, &jm_o,
+                          &fc_o, &fv_o, &dq_o, &smoothing, &C_o, &tab_o, &coul_o, &om_o))
+        return NULL;
+    if (K < 3 || K > (1 << 20) || n < 1 || n > 32) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.line_table: bad sizes (at least 3 nodes, at most 32 axes)");
+        return NULL;
+    }
+    bufs_t bs = {.k = 0};
+    const double *A, *B, *G, *S, *gmax, *u, *tmax, *jm, *fc, *fv, *dq;
+    double *C, *tab, *coul, *om;
+    if (!(A = borrow(&bs, A_o, 0, 8, K * n, "A")) || !(B = borrow(&bs, B_o, 0, 8, K * n, "B")) ||
+        !(G = borrow(&bs, G_o, 0, 8, K * n, "G")) || !(S = borrow(&bs, s_o, 0, 8, K, "s")) ||
+        !(gmax = borrow(&bs, gmax_o, 0, 8, n, "max_gear_torque")) || !(u = borrow(&bs, u_o, 0, 8, n, "gear_ratio")) ||
+        !(tmax = borrow(&bs, tmax_o, 0, 8, n, "max_motor_torque")) ||
+        !(jm = borrow(&bs, jm_o, 0, 8, n, "rotor_inertia")) || !(fc = borrow(&bs, fc_o, 0, 8, n, "coulomb")) ||
+        !(fv = borrow(&bs, fv_o, 0, 8, n, "viscous")) || !(dq = borrow(&bs, dq_o, 0, 8, n, "dq")) ||
+        !(C = borrow(&bs, C_o, 1, 8, (K - 1) * 4 * 3 * n, "C")) ||
+        !(tab = borrow(&bs, tab_o, 1, 8, (K - 1) * 16 * 2 * n, "table")) ||
+        !(coul = borrow(&bs, coul_o, 1, 8, n, "coulomb_out")) || !(om = borrow(&bs, om_o, 1, 8, n, "omega_out"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    /* _gradient's own condition for its written-out formulas: an equally spaced grid */
+    const double dx = S[1] - S[0];
+    for (Py_ssize_t k = 1; k + 1 < K; k++) {
+        if (!(S[k + 1] - S[k] == dx)) {
+            release_all(&bs);
+            Py_RETURN_NONE;
+        }
+    }
+    const Py_ssize_t w = 3 * n, w2 = 2 * n;
+    const double h = 1.0 / (double)(K - 1);
+    const double c0 = -1.5 / dx, c1 = 2.0 / dx, c2 = -0.5 / dx, e0 = 0.5 / dx, e1 = -2.0 / dx, e2 = 1.5 / dx;
+    const double two_dx = 2.0 * dx;
+    const double *Y[3] = {A, B, G}; /* np.hstack([A, B, G]): column m * n + j */
+    for (Py_ssize_t m = 0; m < 3; m++) {
+        const double *y = Y[m];
+        for (Py_ssize_t j = 0; j < n; j++) {
+            const Py_ssize_t col = m * n + j;
+            double d_prev = 0.0;
+            for (Py_ssize_t k = 0; k < K; k++) {
+                double d;
+                if (k == 0)
+                    d = c0 * y[j] + c1 * y[n + j] + c2 * y[2 * n + j];
+                else if (k == K - 1)
+                    d = e0 * y[(K - 3) * n + j] + e1 * y[(K - 2) * n + j] + e2 * y[(K - 1) * n + j];
+                else
+                    d = (y[(k + 1) * n + j] - y[(k - 1) * n + j]) / two_dx;
+                d = d * h;
+                if (k > 0) { /* the interval k - 1 */
+                    const double y0 = y[(k - 1) * n + j], y1 = y[k * n + j], d0 = d_prev, d1 = d;
+                    double *c = C + (k - 1) * 4 * w + col;
+                    c[0] = y0;
+                    c[w] = d0;
+                    c[2 * w] = 3.0 * (y1 - y0) - 2.0 * d0 - d1;
+                    c[3 * w] = 2.0 * (y0 - y1) + d0 + d1;
+                }
+                d_prev = d;
+            }
+        }
+    }
+    /* the ratio table (K-1, 4 powers of t, 4 products (s̈, ṡ², 1, ṡ), 2n): gear over its limit, motor over its */
+    for (Py_ssize_t i = 0; i < K - 1; i++) {
+        for (int pw = 0; pw < 4; pw++) {
+            const double *c = C + (i * 4 + pw) * w;
+            double *row = tab + (i * 16 + pw * 4) * w2;
+            for (int r = 0; r < 3; r++) {
+                for (Py_ssize_t j = 0; j < n; j++) {
+                    row[r * w2 + j] = c[r * n + j] / gmax[j];
+                    row[r * w2 + n + j] = c[r * n + j] / (u[j] * tmax[j]);
+                }
+            }
+            for (Py_ssize_t o = 0; o < w2; o++) row[3 * w2 + o] = 0.0;
+            if (pw == 0) {
+                for (Py_ssize_t j = 0; j < n; j++) {
+                    row[n + j] += jm[j] * u[j] * dq[j] / tmax[j]; /* J_m u q̈ */
+                    row[3 * w2 + n + j] = fv[j] * u[j] * dq[j] / tmax[j]; /* viscous friction */
+                }
+            }
+        }
+    }
+    /* Coulomb over the motor limit, motor speed over the smoothing per unit ṡ, and the end sample (at rest
+       at s = 1: gear = G(1)); NaN wins as in np.maximum and argmax */
+    double r_end = 0.0;
+    Py_ssize_t ax_end = 0;
+    for (Py_ssize_t j = 0; j < n; j++) {
+        coul[j] = fc[j] / tmax[j];
+        om[j] = u[j] * dq[j] / smoothing;
+        const double g = G[(K - 1) * n + j];
+        const double a = fabs(g / u[j]) / tmax[j], b = fabs(g) / gmax[j];
+        const double r = (isnan(a) || a > b) ? a : b; /* np.maximum: NaN propagates */
+        const double r2 = isnan(b) ? b : r;
+        if (j == 0 || (isnan(r2) && !isnan(r_end)) || r2 > r_end) {
+            r_end = r2;
+            ax_end = j;
+        }
+    }
+    release_all(&bs);
+    return Py_BuildValue("(dn)", r_end, ax_end);
+}
+
 /* ---------------------------------------------------------------- line_worst */
 
 /* The worst ratio (and its column) over the phase-locked samples of the profile with phases
@@ -887,6 +999,11 @@ static PyMethodDef methods[] = {
      "violation by SciPy's brentq: mode 0 the acceleration scale of double_s(1, V, A x, J), mode 1 the time "
      "stretch x of the phases (Tj, Tc, Tv); f_lo, f_hi the ends' violations where known (else NaN); the ratio and "
      "axis None where brentq did not end on an evaluation."},
+    {"line_table", line_table, METH_VARARGS,
+     "line_table(A, B, G, s, K, n, max_gear_torque, gear_ratio, max_motor_torque, rotor_inertia, coulomb, viscous, "
+     "dq, smoothing, C, table, coulomb_ratio, omega_scale): writes LineCoefficients._poly's coefficients C "
+     "(K-1, 4, 3n), _LineRatio's table (K-1, 16, 2n), its Coulomb ratios and speed scales (n,); returns (end "
+     "ratio, its axis), or None on a grid that is not equally spaced (bit for bit)."},
     {"line_worst", line_worst, METH_VARARGS,
      "line_worst(table, K, n, coulomb, omega_s, J, Tj, Tc, Tv, il, m_short, m_long): (worst ratio, axis) "
      "of a straight-line segment's phase-locked samples, the profile stretched in time by 1/il."},

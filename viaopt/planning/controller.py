@@ -966,6 +966,8 @@ class _LineRatio:
             return
         u = robot.gear_ratio
         fc, fv = robot.friction(temperature_C)
+        if _kernels is not None and self.K >= 3 and self._compiled_table(robot, dq, coeffs, fc, fv, temperature_C):
+            return
         tmax, gmax = robot.max_motor_torque, robot.max_gear_torque
         C = coeffs._poly().reshape(self.K - 1, 4, 3, n)  # interval, power of t, (A, B, G), axis
         tab = np.zeros((self.K - 1, 4, 4, 2 * n))
@@ -984,6 +986,29 @@ class _LineRatio:
         self.omega_s = np.ascontiguousarray(np.broadcast_to(self.omega_s, (n,)), dtype=float)
         object.__setattr__(coeffs, "_ratio_tables", (robot, temperature_C, dq.copy(),
                                                      (self.table, self.coulomb, self.omega_s, self.end)))
+
+    def _compiled_table(self, robot: Robot, dq: np.ndarray, coeffs: dyn.LineCoefficients, fc, fv,
+                        temperature_C: float | None) -> bool:
+        """The tables of ``__init__`` (and the line's Hermite coefficients, :meth:`LineCoefficients._poly`,
+        kept with it where it has none yet) in one compiled call, bit for bit; False on a grid that is
+        not equally spaced (the NumPy code then builds them)."""
+        n, K = self.n, self.K
+        u, jm, fc, fv, smoothing, tmax, gmax = _axis_arrays(robot, n, fc, fv)
+        C = np.empty((K - 1, 4, 3 * n))
+        table = np.empty((K - 1, 16, 2 * n))
+        coulomb, omega_s = np.empty(n), np.empty(n)
+        c = np.ascontiguousarray
+        end = _kernels.line_table(c(coeffs.A, dtype=float), c(coeffs.B, dtype=float), c(coeffs.G, dtype=float),
+                                  c(coeffs.s, dtype=float), K, n, gmax, u, tmax, jm, fc, fv, c(dq, dtype=float),
+                                  smoothing, C, table, coulomb, omega_s)
+        if end is None:
+            return False
+        if "_C" not in coeffs.__dict__:
+            object.__setattr__(coeffs, "_C", C)
+        self.table, self.coulomb, self.omega_s, self.end = table, coulomb, omega_s, end
+        object.__setattr__(coeffs, "_ratio_tables", (robot, temperature_C, dq.copy(),
+                                                     (self.table, self.coulomb, self.omega_s, self.end)))
+        return True
 
     def root(self, mode: str, lo: float, hi: float, target: float) -> float | None:
         """The root of ``acc(x)[0] − target`` (``mode`` "acc") or ``time(x)[0] − target`` ("time") in
