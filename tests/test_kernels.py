@@ -4,12 +4,14 @@ the blend, its exact kinematic check and torque samples, the approximation point
 line), to rounding where sums are reordered or the C library's tanh stands for NumPy's (the segments'
 torque ratio, the blend's torque peaks), and whole plans with and without them."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from viaopt.planning import ControllerPlanner, motion
 from viaopt.planning import controller as ctl
-from viaopt.planning.profiles import double_s
+from viaopt.planning.profiles import Profile, double_s
 from viaopt.robot import dynamics as dyn
 from viaopt.robot import load_robot
 
@@ -205,6 +207,39 @@ def test_comparison_compiled_time_at_position_and_line_torques_against_numpy(pap
         for x, y in zip(got, ref):
             np.testing.assert_array_equal(x, y)
         checked += t.size
+    assert checked > 5000
+
+
+@pytest.mark.parametrize("robot_name", ["kr210", "kr210t"])
+def test_comparison_compiled_trajectory_samples_against_numpy_bit_for_bit(paper, robot_name, monkeypatch):
+    """chain_samples (a planned trajectory's q, q̇, q̈ at sample times, and the path parameter on each
+    segment's window) gives SegmentTrajectory's NumPy evaluation byte for byte (signs of zero too), on
+    phase- and time-synchronous chains with holds, at phase-locked, random and out-of-range times."""
+    from viaopt.planning import _native
+
+    robot = load_robot(robot_name)
+    rng = np.random.default_rng(21)
+    checked = 0
+    for start, motions in _random_chains(robot, paper, 8):
+        motions = [replace(m, hold_s=0.3) if k == 0 else m for k, m in enumerate(motions)]  # one hold
+        tr = ControllerPlanner().plan(robot, start, motions).trajectory
+        assert tr._kernel_chain() is not None
+        for t in (tr.sample_times(0.004), np.sort(rng.uniform(-0.5, tr.duration + 0.5, 300)),
+                  rng.uniform(0.0, tr.duration, 50)):
+            got = tr._evaluate(np.sort(t), jerk=False)
+            got_at = tr.at(t)
+            monkeypatch.setattr(_native, "kernels", None)
+            ref = tr._evaluate(np.sort(t), jerk=False)
+            ref_at = tr.at(t)
+            monkeypatch.setattr(_native, "kernels", KERNELS)
+            for x, y in zip(got[:3] + got_at, ref[:3] + ref_at):
+                assert x.shape == y.shape and x.tobytes() == y.tobytes()
+            for (a, e, vals), (a_ref, e_ref, vals_ref), seg in zip(got[4], ref[4], tr.segments):
+                assert (a, e) == (a_ref, e_ref)
+                if isinstance(seg.profile, Profile) and e > a:
+                    for x, y in zip(vals, vals_ref[:3]):
+                        assert x.tobytes() == y.tobytes()
+            checked += t.size
     assert checked > 5000
 
 

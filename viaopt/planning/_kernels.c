@@ -12,6 +12,8 @@
  *                   (_BlendCheck.violation; to rounding: the C library's tanh, not NumPy's)
  *   line_gear       the torques A(s) s̈ + B(s) ṡ² + G(s) along a line (bit for bit)
  *   time_at_position  Profile.time_at_position (bit for bit)
+ *   chain_samples   q, q̇, q̈ of a planned trajectory's segments at sample times
+ *                   (SegmentTrajectory._evaluate, bit for bit)
  *   line_table      LineCoefficients._poly and _LineRatio's ratio table of one line (bit for bit)
  *   line_worst      the worst torque ratio of one straight-line segment for a double-S profile
  *                   (_LineRatio.acc / .time; equal up to the order of a few sums and tanh)
@@ -623,6 +625,121 @@ static PyObject *time_at_position(PyObject *self, PyObject *args)
     return PyFloat_FromDouble(result);
 }
 
+/* ---------------------------------------------------------------- chain_samples */
+
+/* Smallest k in [lo, N) with x[k] - off > thr (strict) or >= thr (not strict): np.searchsorted on the
+   sorted x - off (side "right" / "left"), the differences rounded as NumPy's. */
+static Py_ssize_t first_beyond(const double *x, Py_ssize_t N, double off, double thr, int strict)
+{
+    Py_ssize_t lo = 0, hi = N;
+    while (lo < hi) {
+        const Py_ssize_t mid = lo + (hi - lo) / 2;
+        const double d = x[mid] - off;
+        if (strict ? d > thr : d >= thr)
+            hi = mid;
+        else
+            lo = mid + 1;
+    }
+    return lo;
+}
+
+/* SegmentTrajectory._evaluate (jerk not asked): q, q̇, q̈ (N, n) of the segments at the sorted times t,
+   each segment's profile evaluated on its samples [a, e) (a the first after its start, e the first at
+   which its profile has ended and t >= t_end) and its end position added from e on, the sums taken in
+   segment order as there.  Returns (spans, values): spans (S, 2) int64 bytes [a, e); values the
+   profile's (s, ṡ, s̈) on the windows of the segments flagged scalar, as three blocks (3, M) float64
+   bytes, the windows one after another in segment order. */
+static PyObject *chain_samples(PyObject *self, PyObject *args)
+{
+    PyObject *bank, *t0_o, *dq_o, *pidx_o, *q0_o, *Te_o, *tend_o, *send_o, *scal_o, *t_o, *q_o, *qd_o, *qdd_o;
+    Py_ssize_t S, n, N;
+    if (!PyArg_ParseTuple(args, "OOOOOnnOOOOnOOOO", &bank, &t0_o, &dq_o, &pidx_o, &q0_o, &S, &n, &Te_o, &tend_o,
+                          &send_o, &scal_o, &N, &t_o, &q_o, &qd_o, &qdd_o))
+        return NULL;
+    if (N < 0) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.chain_samples: negative sample count");
+        return NULL;
+    }
+    bufs_t bs = {.k = 0};
+    chain_t c;
+    const double *Te, *tend, *send, *t;
+    const unsigned char *scal;
+    double *q, *qd, *qdd;
+    PyObject *spans_b = NULL, *vals_b = NULL;
+    if (chain_from(&bs, &c, bank, t0_o, dq_o, pidx_o, q0_o, S, n) < 0) goto fail;
+    if (!(Te = borrow(&bs, Te_o, 0, 8, S, "T")) || !(tend = borrow(&bs, tend_o, 0, 8, S, "t_end")) ||
+        !(send = borrow(&bs, send_o, 0, 8, S * n, "s_end")) || !(scal = borrow(&bs, scal_o, 0, 1, S, "scalar")) ||
+        !(t = borrow(&bs, t_o, 0, 8, N, "t")) || !(q = borrow(&bs, q_o, 1, 8, N * n, "q")) ||
+        !(qd = borrow(&bs, qd_o, 1, 8, N * n, "qd")) || !(qdd = borrow(&bs, qdd_o, 1, 8, N * n, "qdd")))
+        goto fail;
+    for (Py_ssize_t k = 1; k < N; k++) {
+        if (!(t[k] >= t[k - 1])) {
+            PyErr_SetString(PyExc_ValueError, "_kernels.chain_samples: times must be sorted");
+            goto fail;
+        }
+    }
+    if (!(spans_b = PyByteArray_FromStringAndSize(NULL, S * 2 * 8))) goto fail;
+    long long *spans = (long long *)PyByteArray_AS_STRING(spans_b);
+    Py_ssize_t M = 0;
+    for (Py_ssize_t s = 0; s < S; s++) {
+        const Py_ssize_t a = first_beyond(t, N, c.t0[s], 0.0, 1);
+        Py_ssize_t e = first_beyond(t, N, c.t0[s], Te[s], 0);
+        const Py_ssize_t e2 = first_beyond(t, N, 0.0, tend[s], 0);
+        if (e2 > e) e = e2;
+        if (a > e) e = a;
+        spans[2 * s] = a;
+        spans[2 * s + 1] = e;
+        if (scal[s]) M += e - a;
+    }
+    if (!(vals_b = PyByteArray_FromStringAndSize(NULL, (M > 0 ? M : 1) * 3 * 8))) goto fail;
+    double *vals = (double *)PyByteArray_AS_STRING(vals_b);
+    for (Py_ssize_t k = 0; k < N; k++) {
+        for (Py_ssize_t i = 0; i < n; i++) {
+            q[k * n + i] = c.q0[i];
+            qd[k * n + i] = 0.0;
+            qdd[k * n + i] = 0.0;
+        }
+    }
+    Py_ssize_t off = 0;
+    for (Py_ssize_t s = 0; s < S; s++) {
+        const Py_ssize_t a = spans[2 * s], e = spans[2 * s + 1];
+        const long long *pi = c.pidx + s * n;
+        const double *dq = c.dq + s * n, *se = send + s * n;
+        for (Py_ssize_t k = a; k < e; k++) {
+            const double local = t[k] - c.t0[s];
+            long long last = -2;
+            double p = 0.0, v = 0.0, acc = 0.0;
+            for (Py_ssize_t i = 0; i < n; i++) {
+                if (pi[i] != last) {
+                    last = pi[i];
+                    if (last < 0)
+                        p = v = acc = 0.0;
+                    else
+                        prof_eval(c.bank + last * PROF_LEN, local, &p, &v, &acc);
+                }
+                q[k * n + i] += p * dq[i];
+                qd[k * n + i] += v * dq[i];
+                qdd[k * n + i] += acc * dq[i];
+            }
+            if (scal[s]) {
+                vals[off + (k - a)] = p;
+                vals[M + off + (k - a)] = v;
+                vals[2 * M + off + (k - a)] = acc;
+            }
+        }
+        for (Py_ssize_t k = e; k < N; k++)
+            for (Py_ssize_t i = 0; i < n; i++) q[k * n + i] += se[i] * dq[i];
+        if (scal[s]) off += e - a;
+    }
+    release_all(&bs);
+    return Py_BuildValue("(NNn)", spans_b, vals_b, M);
+fail:
+    Py_XDECREF(spans_b);
+    Py_XDECREF(vals_b);
+    release_all(&bs);
+    return NULL;
+}
+
 /* ---------------------------------------------------------------- line_table */
 
 /* What _LineRatio keeps of one line: LineCoefficients._poly (the Hermite coefficients, _gradient's
@@ -999,6 +1116,11 @@ static PyMethodDef methods[] = {
      "violation by SciPy's brentq: mode 0 the acceleration scale of double_s(1, V, A x, J), mode 1 the time "
      "stretch x of the phases (Tj, Tc, Tv); f_lo, f_hi the ends' violations where known (else NaN); the ratio and "
      "axis None where brentq did not end on an evaluation."},
+    {"chain_samples", chain_samples, METH_VARARGS,
+     "chain_samples(bank, t0, dq, pidx, q0, S, n, T, t_end, s_end, scalar, N, t, q, qd, qdd): "
+     "SegmentTrajectory._evaluate without jerk at sorted times t (N,) [s], written into q, qd, qdd (N, n); returns "
+     "(spans (S, 2) int64, values (3, M) float64 as bytearrays, M): each segment's window [a, e) and the profile's "
+     "(s, sd, sdd) on the windows of the scalar segments (bit for bit)."},
     {"line_table", line_table, METH_VARARGS,
      "line_table(A, B, G, s, K, n, max_gear_torque, gear_ratio, max_motor_torque, rotor_inertia, coulomb, viscous, "
      "dq, smoothing, C, table, coulomb_ratio, omega_scale): writes LineCoefficients._poly's coefficients C "

@@ -64,6 +64,7 @@ from .trajectory import (
     Segment,
     SegmentTrajectory,
     check_motions,
+    profile_bank,
 )
 
 _EPS_DQ = 1e-9  # rad: axes moving less than this do not constrain the profile
@@ -861,29 +862,15 @@ def _axis_arrays(robot: Robot, n: int, fc, fv) -> tuple:
 
 def _chain(q0: np.ndarray, moving: list[Segment], dq: np.ndarray, prof) -> tuple:
     """The superposition of a blend as the compiled kernels take it: ``(bank, t0, dq, pidx, q0, S, n)``
-    with ``bank`` (P, 50) the profile records (T, distance, the 6 inner boundaries, the (6, 7) table of
-    :meth:`Profile._packed`), ``t0`` (S,) the segments' starts [s] (the next segment's, last, unused),
-    ``dq`` (S, n) their displacements [rad] and ``pidx`` (S, n) the record of each segment's axis (one
-    for every axis of a phase-synchronous profile, −1 for a still axis of a time-synchronized one)."""
+    with ``bank`` (P, 50) the profile records and ``pidx`` (S, n) the record of each segment's axis
+    (:func:`~viaopt.planning.trajectory.profile_bank`), ``t0`` (S,) the segments' starts [s] (the next
+    segment's, last, unused) and ``dq`` (S, n) their displacements [rad]."""
     n = q0.size
-    records: list = []
-    index: dict = {}
-
-    def record(p) -> int:
-        if p is None:
-            return -1
-        if id(p) not in index:
-            index[id(p)] = len(records)
-            records.append(p._record())
-        return index[id(p)]
-
     profiles = [sg.profile for sg in moving] + [prof]
-    pidx = np.array([[record(p.profiles[i]) for i in range(n)] if isinstance(p, TimeSyncProfile)
-                     else [record(p)] * n for p in profiles], dtype=np.int64)
+    bank, pidx = profile_bank(profiles, n)
     t0 = np.array([sg.t0 for sg in moving] + [0.0])
     dqs = np.ascontiguousarray(np.array([sg.dq for sg in moving] + [dq], dtype=float))
-    return (np.ascontiguousarray(np.array(records)), t0, dqs, pidx, np.ascontiguousarray(q0, dtype=float),
-            len(profiles), n)
+    return bank, t0, dqs, pidx, np.ascontiguousarray(q0, dtype=float), len(profiles), n
 
 
 def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray, corner: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ import numpy as np
 from ..modes import PHASE_TEXT, Phase
 from ..robot import dynamics as dyn
 from . import _native
-from .profiles import Profile
+from .profiles import Profile, TimeSyncProfile
 
 MOTION, HOLD, IDLE = Phase.MOTION, Phase.HOLD, Phase.IDLE
 
@@ -90,6 +90,28 @@ def piecewise_times(events, dt: float) -> np.ndarray:
     if np.any(out[1:] < out[:-1]):  # rounding at a piece's end (never seen): order as a sort would
         out.sort()
     return out
+
+
+def profile_bank(profiles, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Profiles as the compiled kernels take them: ``bank`` (P, 50), one :meth:`Profile._record` per
+    distinct profile, and ``pidx`` (S, n) int64, the record of each profile's axis (one for every axis of
+    a phase-synchronous :class:`Profile`, each axis' own for a :class:`TimeSyncProfile`, −1 for its still
+    axes)."""
+    records: list = []
+    index: dict = {}
+
+    def record(p) -> int:
+        if p is None:
+            return -1
+        if id(p) not in index:
+            index[id(p)] = len(records)
+            records.append(p._record())
+        return index[id(p)]
+
+    pidx = np.array([[record(p.profiles[i]) for i in range(n)] if isinstance(p, TimeSyncProfile)
+                     else [record(p)] * n for p in profiles], dtype=np.int64).reshape(len(profiles), n)
+    bank = np.ascontiguousarray(np.array(records, dtype=float).reshape(-1, 50))
+    return bank, pidx
 
 
 def hold_phases(t, holds) -> np.ndarray:
@@ -227,6 +249,45 @@ class SegmentTrajectory:
             object.__setattr__(self, "_ends", ends)
         return ends
 
+    def _kernel_chain(self):
+        """The segments as :func:`_kernels.chain_samples` takes them (cached), or None where a kernel
+        cannot evaluate them (no segments, or a profile other than :class:`Profile` and
+        :class:`TimeSyncProfile`)."""
+        if "_kch" in self.__dict__:
+            return self.__dict__["_kch"]
+        ch = None
+        segs, n = self.segments, self.q0.size
+        if segs and all(type(sg.profile) in (Profile, TimeSyncProfile) for sg in segs):
+            bank, pidx = profile_bank([sg.profile for sg in segs], n)
+            ends = self._segment_ends()
+            c = np.ascontiguousarray
+            ch = (bank, c([sg.t0 for sg in segs], dtype=float), c([sg.dq for sg in segs], dtype=float), pidx,
+                  c(self.q0, dtype=float), len(segs), n, c([T for T, _ in ends], dtype=float),
+                  c([sg.t_end for sg in segs], dtype=float),
+                  c([np.broadcast_to(np.asarray(e, dtype=float), (n,)) for _, e in ends], dtype=float),
+                  c([isinstance(sg.profile, Profile) for sg in segs], dtype=np.uint8))
+        object.__setattr__(self, "_kch", ch)
+        return ch
+
+    def _evaluate_compiled(self, t: np.ndarray):
+        """:meth:`_evaluate` without jerk in one compiled call (bit for bit), or None where it cannot."""
+        ch = self._kernel_chain()
+        if ch is None or _native.kernels is None:
+            return None
+        N, n = t.size, self.q0.size
+        q, qd, qdd = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
+        spans_b, vals_b, M = _native.kernels.chain_samples(*ch, N, np.ascontiguousarray(t, dtype=float), q, qd, qdd)
+        se = np.frombuffer(spans_b, dtype=np.int64).reshape(-1, 2).tolist()
+        vals = np.frombuffer(vals_b, dtype=float)[:3 * M].reshape(3, M)
+        spans, off = [], 0
+        for (a, e), scalar in zip(se, ch[-1].tolist()):
+            if scalar:
+                spans.append((a, e, (vals[0, off:off + e - a], vals[1, off:off + e - a], vals[2, off:off + e - a])))
+                off += e - a
+            else:
+                spans.append((a, e, None))
+        return q, qd, qdd, None, spans
+
     def _evaluate(self, t: np.ndarray, jerk: bool):
         """q, qd, qdd (and jerk, or None) at sorted times t (N,) [s], and per segment the samples
         ``[a, e)`` where its profile was evaluated with the values ``(s, ṡ, s̈, s⃛)`` there.
@@ -237,6 +298,10 @@ class SegmentTrajectory:
         so the numbers are those of evaluating every profile at every sample (the terms skipped
         are zeros).
         """
+        if not jerk:
+            out = self._evaluate_compiled(t)
+            if out is not None:
+                return out
         N, n = t.size, self.q0.size
         # built axis-major, (derivative, axis, sample), so that every update runs along samples
         K = 4 if jerk else 3
@@ -316,7 +381,8 @@ class SegmentTrajectory:
         gear = np.empty_like(q)
         done = np.zeros(N, dtype=bool)
         for seg, (a, _, vals), b in zip(self.segments, spans, bounds):
-            if seg.coeffs is None or b <= a or np.ndim(vals[0]) != 1:  # per-axis profiles: no single path parameter
+            if seg.coeffs is None or b <= a or vals is None or np.ndim(vals[0]) != 1:  # per-axis profiles: no single
+                # path parameter
                 continue
             loc = np.flatnonzero(active[a:b] == 1)  # alone on its line there
             if loc.size == 0:
