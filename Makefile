@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test bench calibrate clean system-deps
 
-$(STAMP): pyproject.toml setup.py viaopt/planning/_kernels.c
+$(STAMP): pyproject.toml setup.py viaopt/_kernels.c
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -e ".[test,batch]"
@@ -39,4 +39,4 @@ calibrate: $(STAMP)
 	$(BIN)/python calibration/structures.py --markdown
 
 clean:
-	rm -rf $(VENV) build viaopt/planning/_kernels.*.so
+	rm -rf $(VENV) build viaopt/_kernels.*.so

@@ -1,4 +1,4 @@
-"""The planner's compiled inner loops (viaopt/planning/_kernels.c) against their NumPy twins, which
+"""The planner's compiled inner loops (viaopt/_kernels.c) against their NumPy twins, which
 stay the reference: bit for bit where the arithmetic is the same elementwise (the superposition of
 the blend, its exact kinematic check and torque samples, the approximation point, the torques along a
 line), to rounding where sums are reordered or the C library's tanh stands for NumPy's (the segments'
@@ -20,7 +20,7 @@ KERNELS = ctl._kernels
 
 def test_comparison_kernels_are_built():
     """The install compiles them (pyproject's ext-modules): every other test here compares them."""
-    assert KERNELS is not None, "viaopt.planning._kernels is missing: reinstall with a C compiler (make test does)"
+    assert KERNELS is not None, "viaopt._kernels is missing: reinstall with a C compiler (make test does)"
     assert ctl.kernels_enabled()
 
 
@@ -182,7 +182,7 @@ def test_comparison_plans_with_and_without_kernels(paper, robot_name, monkeypatc
 def test_comparison_compiled_time_at_position_and_line_torques_against_numpy(paper, monkeypatch):
     """time_at_position (the blend's approximation point) and line_gear (the energy evaluation's torques
     on a segment's line, A(s) s̈ + B(s) ṡ² + G(s)) give the NumPy path's numbers exactly."""
-    from viaopt.planning import _native
+    from viaopt import _native
 
     assert _native.kernels is not None
     rng = np.random.default_rng(9)
@@ -215,7 +215,7 @@ def test_comparison_compiled_trajectory_samples_against_numpy_bit_for_bit(paper,
     """chain_samples (a planned trajectory's q, q̇, q̈ at sample times, and the path parameter on each
     segment's window) gives SegmentTrajectory's NumPy evaluation byte for byte (signs of zero too), on
     phase- and time-synchronous chains with holds, at phase-locked, random and out-of-range times."""
-    from viaopt.planning import _native
+    from viaopt import _native
 
     robot = load_robot(robot_name)
     rng = np.random.default_rng(21)

@@ -37,7 +37,7 @@
 Travel time and torques are continuous in targets and overrides: closed-form profiles,
 root finding to 1e-12 (1e-6 of the blend's range for a blend start), and phase-locked samples.
 
-The inner loops run compiled where ``viaopt/planning/_kernels.c`` was built (:mod:`._native`); the
+The inner loops run compiled where ``viaopt/_kernels.c`` was built (:mod:`viaopt._native`); the
 NumPy code beside each call is their reference and fallback (:func:`kernels_enabled`).
 """
 
@@ -53,7 +53,7 @@ from ..errors import PlanningError
 from ..modes import Sync
 from ..robot import dynamics as dyn
 from ..robot.model import Robot
-from . import _native
+from .. import _native
 from .profiles import Profile, TimeSyncProfile, double_s, double_s_phases, time_synchronized
 from .trajectory import (
     MAX_MOTION_S,
@@ -71,7 +71,7 @@ _EPS_DQ = 1e-9  # rad: axes moving less than this do not constrain the profile
 
 
 def kernels_enabled() -> bool:
-    """Whether the planner runs its compiled inner loops (``viaopt.planning._kernels``, built at install
+    """Whether the planner runs its compiled inner loops (``viaopt._kernels``, built at install
     where a C compiler is found; ``VIAOPT_KERNELS=0`` in the environment turns them off).  Without them it
     runs the NumPy twins: the same plans, bit for bit in the blend's kinematics and torque samples, up to
     rounding in the torque ratios (a sum order, the C library's tanh), a few times slower."""

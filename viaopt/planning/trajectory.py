@@ -16,7 +16,7 @@ import numpy as np
 
 from ..modes import PHASE_TEXT, Phase
 from ..robot import dynamics as dyn
-from . import _native
+from .. import _native
 from .profiles import Profile, TimeSyncProfile
 
 MOTION, HOLD, IDLE = Phase.MOTION, Phase.HOLD, Phase.IDLE
