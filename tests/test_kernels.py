@@ -274,3 +274,73 @@ def test_comparison_compiled_adaptation_roots_against_scipy_brentq(paper):
                 (b.adaptation, b.kappa, b.lam, b.ratio, b.limiting_axis)
             np.testing.assert_array_equal(a.profile.durations, b.profile.durations)
     assert kinds.get("acceleration-scale", 0) >= 20 and kinds.get("time-scale", 0) >= 1, kinds
+
+
+def _same_bytes(x, y):
+    x, y = np.asarray(x), np.asarray(y)
+    assert x.shape == y.shape and x.dtype == y.dtype and x.tobytes() == y.tobytes()
+
+
+@pytest.mark.parametrize("robot_name", ["kr210", "kr16"])
+def test_comparison_compiled_sampled_dynamics_against_numpy_bit_for_bit(robot_name, monkeypatch):
+    """counterbalance, motor_speed/motor_torque and bus_power (the counterbalance torque, the motor
+    torques and speeds, the DC-bus power and the peak torque ratio of sampled dynamics) give NumPy's
+    numbers byte for byte, with and without a motor temperature, on random and on still samples."""
+    from viaopt import _native
+
+    robot = load_robot(robot_name)
+    rng = np.random.default_rng(31)
+    for N in (0, 1, 7, 400):
+        q = rng.uniform(robot.q_min, robot.q_max, (N, robot.dof))
+        qd = rng.normal(0.0, 1.0, (N, robot.dof)) * rng.integers(0, 2, (N, robot.dof))  # some axes still
+        qdd = rng.normal(0.0, 5.0, (N, robot.dof))
+        for temperature in (None, 45.0):
+            got = dyn.motor_state(robot, q, qd, qdd, temperature)
+            got_p = dyn.bus_power_and_peak(robot, got.tau, got.omega, got.gear)
+            monkeypatch.setattr(_native, "kernels", None)
+            ref = dyn.motor_state(robot, q, qd, qdd, temperature)
+            ref_p = (np.sum(ref.tau * ref.omega, axis=1), dyn.max_torque_ratio(robot, ref.tau, ref.gear))
+            monkeypatch.setattr(_native, "kernels", KERNELS)
+            for x, y in ((got.tau, ref.tau), (got.omega, ref.omega), (got.gear, ref.gear),
+                         (got.friction, ref.friction), (got_p[0], ref_p[0])):
+                _same_bytes(x, y)
+            assert got_p[1] == ref_p[1]
+    if robot.counterbalance is not None:  # the balanced axis' column changed, the others not
+        q = rng.uniform(robot.q_min, robot.q_max, (50, robot.dof))
+        z = np.zeros_like(q)
+        cb = dyn.gear_torques(robot, q, z, z) - dyn.rnea(robot, q, z, z)
+        assert np.count_nonzero(cb[:, robot.counterbalance.axis]) == 50
+        assert np.count_nonzero(np.delete(cb, robot.counterbalance.axis, axis=1)) == 0
+
+
+def test_comparison_compiled_grid_energy_against_numpy_bit_for_bit(monkeypatch):
+    """grid_parts (the grid energy's integrand and powers) gives grid_energy's NumPy numbers byte for
+    byte: power crossing zero within intervals, exact zeros, equal samples, recuperation, idle and hold
+    phases; the DC-link capacitor option keeps the NumPy path."""
+    from dataclasses import replace as _replace
+
+    from viaopt import _native
+    from viaopt.energy.grid import grid_energy
+
+    robot = load_robot("kr210")
+    rng = np.random.default_rng(32)
+    checked = 0
+    for N in (1, 2, 3, 50, 1000):
+        t = np.cumsum(rng.uniform(0.0, 0.004, N) * rng.integers(0, 2, N))  # some equal times
+        p = rng.normal(0.0, 3000.0, N)
+        p[rng.integers(0, N, max(1, N // 10))] = -robot.energy.P_l_DC_W  # x exactly 0
+        phase = np.where(rng.uniform(size=N) < 0.2, "IDLE", np.where(rng.uniform(size=N) < 0.2, "HOLD", "MOTION"))
+        for params in (robot.energy, _replace(robot.energy, recuperation_efficiency=0.4),
+                       _replace(robot.energy, dc_capacitance_F=0.002)):
+            for ph in (None, phase):
+                got = grid_energy(t, p, params, ph)
+                monkeypatch.setattr(_native, "kernels", None)
+                ref = grid_energy(t, p, params, ph)
+                monkeypatch.setattr(_native, "kernels", KERNELS)
+                for f in ("E_grid_J", "E_resistor_J", "E_recuperated_J", "E_stored_end_J"):
+                    assert getattr(got, f) == getattr(ref, f), f
+                assert got.E_by_phase_J == ref.E_by_phase_J
+                for f in ("p_grid", "p_r"):
+                    _same_bytes(getattr(got, f), getattr(ref, f))
+                checked += 1
+    assert checked == 5 * 3 * 2

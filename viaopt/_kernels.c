@@ -1,6 +1,7 @@
-/* Compiled inner loops of the controller emulation (viaopt.planning.controller).
+/* Compiled inner loops of viaopt: the controller emulation's (viaopt.planning), and the sampled
+ * dynamics' and grid energy's (viaopt.robot.dynamics, viaopt.energy.grid).
  *
- * Every function here has a NumPy twin in controller.py / profiles.py that stays the reference
+ * Every function here has a NumPy twin beside its caller that stays the reference
  * (and the fallback where this module was not built); tests/test_kernels.py compares them.
  *
  *   superpose       q, q̇, q̈ of superposed double-S segments at sample times (bit for bit
@@ -14,6 +15,11 @@
  *   time_at_position  Profile.time_at_position (bit for bit)
  *   chain_samples   q, q̇, q̈ of a planned trajectory's segments at sample times
  *                   (SegmentTrajectory._evaluate, bit for bit)
+ *   counterbalance  the counterbalance torque subtracted on its axis (robot.model.Counterbalance)
+ *   motor_speed, motor_torque, bus_power
+ *                   motor speeds and torques, DC-bus power and the peak torque ratio of sampled
+ *                   dynamics (robot.dynamics)
+ *   grid_parts      the grid energy's integrand per interval (energy.grid)
  *   line_table      LineCoefficients._poly and _LineRatio's ratio table of one line (bit for bit)
  *   line_worst      the worst torque ratio of one straight-line segment for a double-S profile
  *                   (_LineRatio.acc / .time; equal up to the order of a few sums and tanh)
@@ -740,6 +746,209 @@ fail:
     return NULL;
 }
 
+/* ---------------------------------------------------------------- counterbalance, motor and grid power */
+
+/* out[:, axis] -= Counterbalance.torque(q[:, axis]) for q, out (N, n): Counterbalance.length and .torque,
+   the same operations in the same order (the C library's cos, sin and hypot, which NumPy's float64 ufuncs
+   call too where they have no vector loops of their own). */
+static PyObject *counterbalance(PyObject *self, PyObject *args)
+{
+    PyObject *q_o, *out_o;
+    Py_ssize_t N, n, axis;
+    double r, angle, px0, pz0, F0, k, s0;
+    if (!PyArg_ParseTuple(args, "OOnnnddddddd", &q_o, &out_o, &N, &n, &axis, &r, &angle, &px0, &pz0, &F0, &k, &s0))
+        return NULL;
+    if (N < 0 || n < 1 || axis < 0 || axis >= n) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.counterbalance: bad sizes");
+        return NULL;
+    }
+    bufs_t bs = {.k = 0};
+    const double *q;
+    double *out;
+    if (!(q = borrow(&bs, q_o, 0, 8, N * n, "q")) || !(out = borrow(&bs, out_o, 1, 8, N * n, "out"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    for (Py_ssize_t j = 0; j < N; j++) {
+        const double th = -q[j * n + axis] + angle;
+        const double px = r * cos(th), pz = r * sin(th);
+        const double dx = px0 - px, dz = pz0 - pz;
+        const double sl = hypot(dx, dz);
+        const double dsdq = -(dx * pz + dz * -px) / sl;
+        out[j * n + axis] -= -(F0 + k * (sl - s0)) * dsdq;
+    }
+    release_all(&bs);
+    Py_RETURN_NONE;
+}
+
+/* Motor speeds u q̇ and their ratio to the friction smoothing speed (dynamics.motor_state_from_gear,
+   whose tanh NumPy then takes), for qd (N, n). */
+static PyObject *motor_speed(PyObject *self, PyObject *args)
+{
+    PyObject *qd_o, *u_o, *om_o, *x_o;
+    Py_ssize_t N, n;
+    double smoothing;
+    if (!PyArg_ParseTuple(args, "OOnndOO", &qd_o, &u_o, &N, &n, &smoothing, &om_o, &x_o)) return NULL;
+    if (N < 0 || n < 1) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.motor_speed: bad sizes");
+        return NULL;
+    }
+    bufs_t bs = {.k = 0};
+    const double *qd, *u;
+    double *om, *x;
+    if (!(qd = borrow(&bs, qd_o, 0, 8, N * n, "qd")) || !(u = borrow(&bs, u_o, 0, 8, n, "gear_ratio")) ||
+        !(om = borrow(&bs, om_o, 1, 8, N * n, "omega")) || !(x = borrow(&bs, x_o, 1, 8, N * n, "x"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    for (Py_ssize_t j = 0; j < N; j++) {
+        for (Py_ssize_t i = 0; i < n; i++) {
+            const double w = u[i] * qd[j * n + i];
+            om[j * n + i] = w;
+            x[j * n + i] = w / smoothing;
+        }
+    }
+    release_all(&bs);
+    Py_RETURN_NONE;
+}
+
+/* Friction f_c sgn + f_v ω and motor torque τ = gear/u + (J_m u) q̈ + friction (motor_state_from_gear),
+   for (N, n) samples, sgn the smoothed sign NumPy took. */
+static PyObject *motor_torque(PyObject *self, PyObject *args)
+{
+    PyObject *gear_o, *qdd_o, *om_o, *sgn_o, *u_o, *jm_o, *fc_o, *fv_o, *fr_o, *tau_o;
+    Py_ssize_t N, n;
+    if (!PyArg_ParseTuple(args, "OOOOOOOOnnOO", &gear_o, &qdd_o, &om_o, &sgn_o, &u_o, &jm_o, &fc_o, &fv_o, &N, &n,
+                          &fr_o, &tau_o))
+        return NULL;
+    if (N < 0 || n < 1) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.motor_torque: bad sizes");
+        return NULL;
+    }
+    bufs_t bs = {.k = 0};
+    const double *gear, *qdd, *om, *sgn, *u, *jm, *fc, *fv;
+    double *fr, *tau;
+    if (!(gear = borrow(&bs, gear_o, 0, 8, N * n, "gear")) || !(qdd = borrow(&bs, qdd_o, 0, 8, N * n, "qdd")) ||
+        !(om = borrow(&bs, om_o, 0, 8, N * n, "omega")) || !(sgn = borrow(&bs, sgn_o, 0, 8, N * n, "sgn")) ||
+        !(u = borrow(&bs, u_o, 0, 8, n, "gear_ratio")) || !(jm = borrow(&bs, jm_o, 0, 8, n, "rotor_inertia")) ||
+        !(fc = borrow(&bs, fc_o, 0, 8, n, "coulomb")) || !(fv = borrow(&bs, fv_o, 0, 8, n, "viscous")) ||
+        !(fr = borrow(&bs, fr_o, 1, 8, N * n, "friction")) || !(tau = borrow(&bs, tau_o, 1, 8, N * n, "tau"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    for (Py_ssize_t j = 0; j < N; j++) {
+        for (Py_ssize_t i = 0; i < n; i++) {
+            const Py_ssize_t o = j * n + i;
+            const double f = fc[i] * sgn[o] + fv[i] * om[o];
+            fr[o] = f;
+            tau[o] = gear[o] / u[i] + jm[i] * u[i] * qdd[o] + f;
+        }
+    }
+    release_all(&bs);
+    Py_RETURN_NONE;
+}
+
+/* NumPy's maximum and minimum of two doubles (a NaN propagates). */
+static inline double np_max(double a, double b) { return (a >= b || isnan(a)) ? a : b; }
+static inline double np_min(double a, double b) { return (a <= b || isnan(a)) ? a : b; }
+
+/* The DC-bus power Σ τ ω per sample (summed over the axes in order, as numpy sums a row of fewer than 8)
+   and the largest torque ratio max(|τ|/τ_max, |gear|/gear_max) (dynamics.max_torque_ratio); (N, n). */
+static PyObject *bus_power(PyObject *self, PyObject *args)
+{
+    PyObject *tau_o, *om_o, *gear_o, *tmax_o, *gmax_o, *p_o;
+    Py_ssize_t N, n;
+    if (!PyArg_ParseTuple(args, "OOOOOnnO", &tau_o, &om_o, &gear_o, &tmax_o, &gmax_o, &N, &n, &p_o)) return NULL;
+    if (N < 0 || n < 1 || n >= 8) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.bus_power: bad sizes (at most 7 axes)");
+        return NULL;
+    }
+    bufs_t bs = {.k = 0};
+    const double *tau, *om, *gear, *tmax, *gmax;
+    double *p;
+    if (!(tau = borrow(&bs, tau_o, 0, 8, N * n, "tau")) || !(om = borrow(&bs, om_o, 0, 8, N * n, "omega")) ||
+        !(gear = borrow(&bs, gear_o, 0, 8, N * n, "gear")) || !(tmax = borrow(&bs, tmax_o, 0, 8, n, "tmax")) ||
+        !(gmax = borrow(&bs, gmax_o, 0, 8, n, "gmax")) || !(p = borrow(&bs, p_o, 1, 8, N, "p_dc"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    double tm[8], gm[8];
+    for (Py_ssize_t i = 0; i < n; i++) tm[i] = gm[i] = -INFINITY;
+    for (Py_ssize_t j = 0; j < N; j++) {
+        const double *tr = tau + j * n, *w = om + j * n, *g = gear + j * n;
+        double acc = tr[0] * w[0];
+        for (Py_ssize_t i = 1; i < n; i++) acc = acc + tr[i] * w[i];
+        p[j] = acc;
+        for (Py_ssize_t i = 0; i < n; i++) {
+            tm[i] = np_max(tm[i], fabs(tr[i]));
+            gm[i] = np_max(gm[i], fabs(g[i]));
+        }
+    }
+    double peak = 0.0;
+    if (N > 0) {
+        for (Py_ssize_t i = 0; i < n; i++) {
+            const double r = np_max(tm[i] / tmax[i], gm[i] / gmax[i]);
+            peak = i == 0 ? r : np_max(peak, r);
+        }
+    }
+    release_all(&bs);
+    return PyFloat_FromDouble(peak);
+}
+
+/* Per interval of piecewise-linear DC-bus power samples (grid._parts and grid_energy without the
+   capacitor): the grid energy, the resistor's and the recuperated energy [J], and per sample the grid
+   and resistor powers [W] (grid.grid_power), the same operations in the same order. */
+static PyObject *grid_parts(PyObject *self, PyObject *args)
+{
+    PyObject *t_o, *p_o, *ei_o, *er_o, *erec_o, *pg_o, *pr_o;
+    Py_ssize_t N;
+    double P_l_DC, eta, P_gen;
+    if (!PyArg_ParseTuple(args, "OOndddOOOOO", &t_o, &p_o, &N, &P_l_DC, &eta, &P_gen, &ei_o, &er_o, &erec_o, &pg_o,
+                          &pr_o))
+        return NULL;
+    if (N < 1) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.grid_parts: no samples");
+        return NULL;
+    }
+    bufs_t bs = {.k = 0};
+    const double *t, *pdc;
+    double *ei, *er, *erec, *pg, *pr;
+    if (!(t = borrow(&bs, t_o, 0, 8, N, "t")) || !(pdc = borrow(&bs, p_o, 0, 8, N, "p_dc")) ||
+        !(ei = borrow(&bs, ei_o, 1, 8, N - 1, "e_int")) || !(er = borrow(&bs, er_o, 1, 8, N - 1, "e_r")) ||
+        !(erec = borrow(&bs, erec_o, 1, 8, N - 1, "e_rec")) || !(pg = borrow(&bs, pg_o, 1, 8, N, "p_grid")) ||
+        !(pr = borrow(&bs, pr_o, 1, 8, N, "p_r"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    const double r_share = -(1.0 - eta), rec_share = -eta;
+    double x_prev = 0.0;
+    for (Py_ssize_t k = 0; k < N; k++) {
+        const double x = pdc[k] + P_l_DC;
+        const double pos_p = np_max(x, 0.0), neg_p = np_min(x, 0.0);
+        pg[k] = pos_p + P_gen + eta * neg_p;
+        pr[k] = r_share * neg_p;
+        if (k > 0) {
+            const double x0 = x_prev, x1 = x, h = t[k] - t[k - 1];
+            const int both_pos = x0 >= 0 && x1 >= 0, both_neg = x0 <= 0 && x1 <= 0;
+            const double mean = 0.5 * (x0 + x1) * h;
+            double pos = both_pos ? mean : 0.0;
+            double neg = (both_neg && !both_pos) ? mean : 0.0;
+            if (!(both_pos || both_neg)) {
+                const double span = fabs(x0) + fabs(x1);
+                const double p_end = np_max(x0, x1), n_end = np_min(x0, x1);
+                pos = h * p_end * p_end / (2.0 * span);
+                neg = -h * n_end * n_end / (2.0 * span);
+            }
+            ei[k - 1] = pos + eta * neg + P_gen * h;
+            er[k - 1] = r_share * neg;
+            erec[k - 1] = rec_share * neg;
+        }
+        x_prev = x;
+    }
+    release_all(&bs);
+    Py_RETURN_NONE;
+}
+
 /* ---------------------------------------------------------------- line_table */
 
 /* What _LineRatio keeps of one line: LineCoefficients._poly (the Hermite coefficients, _gradient's
@@ -1121,6 +1330,20 @@ static PyMethodDef methods[] = {
      "SegmentTrajectory._evaluate without jerk at sorted times t (N,) [s], written into q, qd, qdd (N, n); returns "
      "(spans (S, 2) int64, values (3, M) float64 as bytearrays, M): each segment's window [a, e) and the profile's "
      "(s, sd, sdd) on the windows of the scalar segments (bit for bit)."},
+    {"counterbalance", counterbalance, METH_VARARGS,
+     "counterbalance(q, out, N, n, axis, attach_radius, attach_angle, pivot_x, pivot_z, F0, k, s0): "
+     "out[:, axis] -= Counterbalance.torque(q[:, axis]) for (N, n) arrays (bit for bit)."},
+    {"motor_speed", motor_speed, METH_VARARGS,
+     "motor_speed(qd, gear_ratio, N, n, smoothing, omega, x): omega = u qd and x = omega / smoothing (N, n)."},
+    {"motor_torque", motor_torque, METH_VARARGS,
+     "motor_torque(gear, qdd, omega, sgn, gear_ratio, rotor_inertia, coulomb, viscous, N, n, friction, tau): "
+     "the friction and motor torques (N, n) of dynamics.motor_state_from_gear (bit for bit)."},
+    {"bus_power", bus_power, METH_VARARGS,
+     "bus_power(tau, omega, gear, max_motor_torque, max_gear_torque, N, n, p_dc): writes sum(tau * omega) per "
+     "sample (N,), returns the largest torque ratio (bit for bit; fewer than 8 axes)."},
+    {"grid_parts", grid_parts, METH_VARARGS,
+     "grid_parts(t, p_dc, N, P_l_DC, eta, P_gen, e_int, e_r, e_rec, p_grid, p_r): the grid, resistor and "
+     "recuperated energy per interval (N-1,) and the grid and resistor power per sample (N,) (bit for bit)."},
     {"line_table", line_table, METH_VARARGS,
      "line_table(A, B, G, s, K, n, max_gear_torque, gear_ratio, max_motor_torque, rotor_inertia, coulomb, viscous, "
      "dq, smoothing, C, table, coulomb_ratio, omega_scale): writes LineCoefficients._poly's coefficients C "

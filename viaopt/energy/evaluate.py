@@ -121,9 +121,10 @@ def evaluate_trajectory(robot: Robot, trajectory, dt: float = 0.004, t_thr: floa
         Threshold (cycle) time [s]: a shorter trajectory is charged ``P_hold (t_thr − t)``.
     """
     smp = sample_dynamics(robot, trajectory, dt, times, temperature_C)
-    p_dc = np.sum(smp.tau * smp.omega, axis=1) + robot.copper_loss(smp.tau)
+    p_mech, peak = dyn.bus_power_and_peak(robot, smp.tau, smp.omega, smp.gear)
+    p_dc = p_mech + robot.copper_loss(smp.tau)
     en = grid_energy(smp.t, p_dc, robot.energy, smp.phase)
     T = float(trajectory.duration)
     cyc = cycle_energy(en.E_grid_J, T, t_thr, robot.energy.P_hold_W)
     return Evaluation(travel_time_s=T, energy_J=en.E_grid_J, cycle_energy_J=float(cyc), t_thr_s=t_thr,
-                      max_torque_ratio=dyn.max_torque_ratio(robot, smp.tau, smp.gear), samples=smp, energy=en)
+                      max_torque_ratio=peak, samples=smp, energy=en)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import _native
 from ..robot.model import EnergyParams
 
 from ..modes import PHASE_TEXT, Phase
@@ -118,8 +119,18 @@ def grid_energy(t, p_dc, params: EnergyParams, phase=None) -> EnergyResult:
     h = np.diff(t)
     if np.any(h < 0):
         raise ValueError("sample times must be non-decreasing")
-    x = p_dc + params.P_l_DC_W
-    pos, neg = _parts(x[:-1], x[1:], h)
+    eta = params.recuperation_efficiency
+    kern = _native.kernels
+    compiled = kern is not None and not params.dc_capacitance_F > 0 and t.size > 0
+    if compiled:  # the integrand and the powers in one pass (bit for bit the NumPy lines below)
+        N = t.size
+        e_int, e_r, e_rec = np.empty(N - 1), np.empty(N - 1), np.empty(N - 1)
+        p_grid, p_r = np.empty(N), np.empty(N)
+        kern.grid_parts(np.ascontiguousarray(t), np.ascontiguousarray(p_dc), N, float(params.P_l_DC_W), float(eta), float(params.P_gen_W),
+                        e_int, e_r, e_rec, p_grid, p_r)
+    else:
+        x = p_dc + params.P_l_DC_W
+        pos, neg = _parts(x[:-1], x[1:], h)
     if phase is None:
         idle = hold = None
     else:  # a text array compares in numpy, any other (labels as objects) element by element
@@ -131,10 +142,9 @@ def grid_energy(t, p_dc, params: EnergyParams, phase=None) -> EnergyResult:
         hold = hold if hold.any() else None
     idle_iv = np.zeros(h.shape, dtype=bool) if idle is None else idle[:-1] & idle[1:]
     hold_iv = np.zeros(h.shape, dtype=bool) if hold is None else hold[:-1] & hold[1:]
-    eta = params.recuperation_efficiency
 
     stored_end = 0.0
-    if params.dc_capacitance_F > 0:
+    if params.dc_capacitance_F > 0:  # (never compiled)
         cap = 0.5 * params.dc_capacitance_F * (params.dc_voltage_max_V**2 - params.dc_voltage_V**2)
         # process in time order; an interval with a sign change is split in its two parts
         pos = pos.copy()
@@ -154,10 +164,11 @@ def grid_energy(t, p_dc, params: EnergyParams, phase=None) -> EnergyResult:
                     pos[k] -= use
         stored_end = stored
 
-    e_int = pos + eta * neg + params.P_gen_W * h
-    e_r = -(1 - eta) * neg
-    e_rec = -eta * neg
-    p_grid, p_r = grid_power(p_dc, params)
+    if not compiled:
+        e_int = pos + eta * neg + params.P_gen_W * h
+        e_r = -(1 - eta) * neg
+        e_rec = -eta * neg
+        p_grid, p_r = grid_power(p_dc, params)
     if idle is not None:
         e_int = np.where(idle_iv, params.P_idle_W * h, e_int)
         e_r = np.where(idle_iv, 0.0, e_r)

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import _native
 from .model import Robot, per_thread
 
 #: Motor-side velocity scale of the smooth Coulomb sign [rad/s] (0.5 rad/s at the motor is
@@ -105,8 +106,16 @@ def _subtract_counterbalance(robot: Robot, out: np.ndarray, q) -> None:
     """``out −= counterbalance_torque(robot, q)`` in place, on the balanced axis' column alone (the
     other columns would subtract zeros: the same numbers)."""
     cb = robot.counterbalance
-    if cb is not None:
-        out[..., cb.axis] -= cb.torque(np.asarray(q, dtype=float)[..., cb.axis])
+    if cb is None:
+        return
+    k = _native.kernels
+    if k is not None and out.ndim == 2 and out.flags.c_contiguous and out.dtype == float:  # compiled, bit for bit
+        q = np.ascontiguousarray(q, dtype=float)
+        if q.shape == out.shape:
+            k.counterbalance(q, out, out.shape[0], out.shape[1], cb.axis, cb.attach_radius_m, cb.attach_angle_rad,
+                             cb.pivot_m[0], cb.pivot_m[1], cb.F0_N, cb.k_N_per_m, cb.s0_m)
+            return
+    out[..., cb.axis] -= cb.torque(np.asarray(q, dtype=float)[..., cb.axis])
 
 
 def friction_torque(robot: Robot, omega, temperature_C: float | None = None,
@@ -151,10 +160,46 @@ def motor_state_from_gear(robot: Robot, gear: np.ndarray, qd, qdd, temperature_C
     u = robot.gear_ratio
     qd = np.asarray(qd, dtype=float)
     qdd = np.asarray(qdd, dtype=float)
+    k = _native.kernels
+    if k is not None and smoothing > 0 and qd.ndim == 2 and qd.shape == qdd.shape == np.shape(gear):
+        # compiled around NumPy's own tanh: the same numbers
+        N, n = qd.shape
+        fc, fv = robot.friction(temperature_C)
+        omega, x = np.empty((N, n)), np.empty((N, n))
+        c = np.ascontiguousarray
+        k.motor_speed(c(qd), _axis(u, n), N, n, float(smoothing), omega, x)
+        np.tanh(x, out=x)
+        fr, tau = np.empty((N, n)), np.empty((N, n))
+        k.motor_torque(c(gear, dtype=float), c(qdd), omega, x, _axis(u, n), _axis(robot.rotor_inertia, n),
+                       _axis(fc, n), _axis(fv, n), N, n, fr, tau)
+        return MotorState(tau=tau, omega=omega, gear=gear, friction=fr)
     omega = u * qd
     fr = friction_torque(robot, omega, temperature_C, smoothing)
     tau = gear / u + robot.rotor_inertia * u * qdd + fr
     return MotorState(tau=tau, omega=omega, gear=gear, friction=fr)
+
+
+def _axis(x, n: int) -> np.ndarray:
+    """x as a contiguous float (n,) array (a no-op for the robot's own per-axis arrays)."""
+    x = np.asarray(x, dtype=float)
+    return x if x.shape == (n,) and x.flags.c_contiguous else np.ascontiguousarray(np.broadcast_to(x, (n,)))
+
+
+def bus_power_and_peak(robot: Robot, tau: np.ndarray, omega: np.ndarray, gear: np.ndarray) -> tuple[np.ndarray, float]:
+    """The mechanical DC-bus power ``Σ τ_i ω_i`` per sample [W] (N,) and :func:`max_torque_ratio` [-] of
+    motor torques ``tau`` [N·m], speeds ``omega`` [rad/s] and gear torques ``gear`` [N·m], each (N, n):
+    one compiled pass where the kernels are built (bit for bit ``np.sum(tau * omega, axis=1)``, which
+    sums a row of fewer than 8 axes in order), NumPy otherwise."""
+    k = _native.kernels
+    tau, omega, gear = (np.asarray(x, dtype=float) for x in (tau, omega, gear))
+    if k is not None and tau.ndim == 2 and 0 < tau.shape[1] < 8 and tau.shape == omega.shape == gear.shape:
+        N, n = tau.shape
+        c = np.ascontiguousarray
+        p = np.empty(N)
+        peak = k.bus_power(c(tau), c(omega), c(gear), _axis(robot.max_motor_torque, n),
+                           _axis(robot.max_gear_torque, n), N, n, p)
+        return p, float(peak)
+    return np.sum(tau * omega, axis=1), max_torque_ratio(robot, tau, gear)
 
 
 def motor_state(robot: Robot, q, qd, qdd, temperature_C: float | None = None,
