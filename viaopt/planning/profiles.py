@@ -66,19 +66,23 @@ class Profile:
         velocity and acceleration at the phase start."""
         st = self.__dict__.get("_st")
         if st is None:
-            tb = np.concatenate([[0.0], np.cumsum(self.durations)])
+            tb = np.empty(8)
+            tb[0] = 0.0
+            np.cumsum(self.durations, out=tb[1:])
             j = _SIGNS * self.jerk
-            p0 = np.zeros(7)
-            v0 = np.zeros(7)
-            a0 = np.zeros(7)
+            # the recurrences in Python floats (the same IEEE operations as on numpy scalars, faster)
+            jl, dl = j.tolist(), np.asarray(self.durations, dtype=float).tolist()
+            p0, v0, a0 = [], [], []
             p, v, a = 0.0, 0.0, 0.0
             for k in range(7):
-                p0[k], v0[k], a0[k] = p, v, a
-                T = self.durations[k]
-                p = p + v * T + a * T * T / 2 + j[k] * T**3 / 6
-                v = v + a * T + j[k] * T * T / 2
-                a = a + j[k] * T
-            st = (tb, j, p0, v0, a0)
+                p0.append(p)
+                v0.append(v)
+                a0.append(a)
+                T = dl[k]
+                p = p + v * T + a * T * T / 2 + jl[k] * T**3 / 6
+                v = v + a * T + jl[k] * T * T / 2
+                a = a + jl[k] * T
+            st = (tb, j, np.array(p0), np.array(v0), np.array(a0))
             object.__setattr__(self, "_st", st)
         return st
 

@@ -41,6 +41,8 @@ def check_motions(start, motions: Sequence[Motion]) -> None:
         raise InputError(f"start configuration {q0.tolist()}: must be finite, one value per axis")
     if len(motions) > MAX_MOTIONS:
         raise InputError(f"{len(motions)} motions in one chain: at most {MAX_MOTIONS} are planned")
+    if _motions_valid(q0, motions):  # every motion at once; the loop below names the first bad one
+        return
     for k, m in enumerate(motions):
         def where(k=k, m=m):
             return f"motion {k + 1}" + (f" (line {m.line})" if m.line is not None else "")
@@ -58,6 +60,27 @@ def check_motions(start, motions: Sequence[Motion]) -> None:
             raise InputError(f"{where()}: cptp_percent = {m.cptp_percent}: must be finite")
         if not 0.0 <= m.hold_s <= MAX_HOLD_S:
             raise InputError(f"{where()}: hold_s = {m.hold_s}: must be in [0, {MAX_HOLD_S:g}] s")
+
+
+def _motions_valid(q0: np.ndarray, motions: Sequence[Motion]) -> bool:
+    """Whether every motion passes :func:`check_motions`, checked on the stacked settings (a few array
+    operations for the whole chain instead of a few per motion); False also where the settings do not
+    stack (the per-motion checks then decide)."""
+    if not motions:
+        return True
+    n = q0.size
+    try:
+        T = np.array([m.target for m in motions], dtype=float)
+        V = np.array([m.vel_percent for m in motions], dtype=float)
+        A = np.array([m.acc_percent for m in motions], dtype=float)
+    except (ValueError, TypeError):
+        return False
+    shape = (len(motions), n)
+    if T.shape != shape or V.shape != shape or A.shape != shape or not np.isfinite(T).all():
+        return False
+    if not (V.min() > 0.0 and V.max() <= 100.0 and A.min() > 0.0 and A.max() <= 100.0):  # NaN fails
+        return False
+    return all(math.isfinite(m.cptp_percent) and 0.0 <= m.hold_s <= MAX_HOLD_S for m in motions)
 
 
 def piecewise_times(events, dt: float) -> np.ndarray:
@@ -261,10 +284,12 @@ class SegmentTrajectory:
             bank, pidx = profile_bank([sg.profile for sg in segs], n)
             ends = self._segment_ends()
             c = np.ascontiguousarray
+            s_end = np.empty((len(segs), n))
+            for row, (_, e) in zip(s_end, ends):
+                row[:] = e  # a profile's distance on every axis, or per-axis ends
             ch = (bank, c([sg.t0 for sg in segs], dtype=float), c([sg.dq for sg in segs], dtype=float), pidx,
                   c(self.q0, dtype=float), len(segs), n, c([T for T, _ in ends], dtype=float),
-                  c([sg.t_end for sg in segs], dtype=float),
-                  c([np.broadcast_to(np.asarray(e, dtype=float), (n,)) for _, e in ends], dtype=float),
+                  c([sg.t_end for sg in segs], dtype=float), s_end,
                   c([isinstance(sg.profile, Profile) for sg in segs], dtype=np.uint8))
         object.__setattr__(self, "_kch", ch)
         return ch
