@@ -344,3 +344,28 @@ def test_comparison_compiled_grid_energy_against_numpy_bit_for_bit(monkeypatch):
                     _same_bytes(getattr(got, f), getattr(ref, f))
                 checked += 1
     assert checked == 5 * 3 * 2
+
+
+def test_comparison_compiled_sample_times_against_numpy_bit_for_bit(paper, monkeypatch):
+    """sample_grid (a trajectory's phase-locked sample times) gives SegmentTrajectory.sample_times'
+    NumPy times byte for byte at spacings from 0.3 ms to 1 s, with holds; a bad spacing raises the same
+    InputError on both paths."""
+    from viaopt import _native
+    from viaopt.errors import InputError
+
+    robot = load_robot("kr210")
+    checked = 0
+    for start, motions in _random_chains(robot, paper, 13):
+        motions = [replace(m, hold_s=0.25) if k == len(motions) - 1 else m for k, m in enumerate(motions)]
+        tr = ControllerPlanner().plan(robot, start, motions).trajectory
+        for dt in (1.0, 0.016, 0.004, 0.0037, 0.001, 0.0003):
+            got = tr.sample_times(dt)
+            monkeypatch.setattr(_native, "kernels", None)
+            ref = tr.sample_times(dt)
+            monkeypatch.setattr(_native, "kernels", KERNELS)
+            _same_bytes(got, ref)
+            checked += got.size
+        for bad in (0.0, -0.004, float("nan"), float("inf")):
+            with pytest.raises(InputError, match="sample spacing"):
+                tr.sample_times(bad)
+    assert checked > 100_000

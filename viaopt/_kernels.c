@@ -15,6 +15,7 @@
  *   time_at_position  Profile.time_at_position (bit for bit)
  *   chain_samples   q, q̇, q̈ of a planned trajectory's segments at sample times
  *                   (SegmentTrajectory._evaluate, bit for bit)
+ *   sample_grid     a planned trajectory's phase-locked sample times (SegmentTrajectory.sample_times)
  *   counterbalance  the counterbalance torque subtracted on its axis (robot.model.Counterbalance)
  *   motor_speed, motor_torque, bus_power
  *                   motor speeds and torques, DC-bus power and the peak torque ratio of sampled
@@ -746,6 +747,90 @@ fail:
     return NULL;
 }
 
+/* ---------------------------------------------------------------- sample_grid */
+
+/* SegmentTrajectory.sample_times: the raw event times sorted, made unique and kept in [0, duration]
+   (SegmentTrajectory.events), then trajectory.piecewise_times on them: each piece between consecutive
+   events max(1, ceil(L/dt - 1e-9)) equal intervals, sample j of a piece of c at e_i + L_i (j / c), the
+   last event last; the same operations as NumPy's.  Returns the times as float64 bytes, or None where
+   NumPy is to decide (a non-finite event or dt, dt <= 0, or near the sample cap: its errors). */
+static PyObject *sample_grid(PyObject *self, PyObject *args)
+{
+    PyObject *ev_o;
+    double duration, dt, cap;
+    if (!PyArg_ParseTuple(args, "Oddd", &ev_o, &duration, &dt, &cap)) return NULL;
+    bufs_t bs = {.k = 0};
+    const double *raw;
+    if (!(raw = borrow(&bs, ev_o, 0, 8, -1, "events"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    const Py_ssize_t M = bs.b[0].len / 8;
+    if (!(isfinite(dt) && dt > 0.0) || !isfinite(duration)) {
+        release_all(&bs);
+        Py_RETURN_NONE;
+    }
+    double *ev = PyMem_Malloc((M > 0 ? M : 1) * sizeof(double));
+    if (!ev) {
+        release_all(&bs);
+        return PyErr_NoMemory();
+    }
+    for (Py_ssize_t i = 0; i < M; i++) {
+        if (!isfinite(raw[i])) {
+            PyMem_Free(ev);
+            release_all(&bs);
+            Py_RETURN_NONE;
+        }
+        ev[i] = raw[i];
+    }
+    release_all(&bs);
+    qsort(ev, (size_t)M, sizeof(double), cmp_double);
+    Py_ssize_t E = 0;
+    for (Py_ssize_t i = 0; i < M; i++) {
+        if ((E == 0 || ev[i] != ev[E - 1]) && ev[i] >= 0.0 && ev[i] <= duration) ev[E++] = ev[i];
+    }
+    PyObject *out_b = NULL;
+    if (E < 2) {
+        out_b = PyByteArray_FromStringAndSize((const char *)ev, E * 8);
+        PyMem_Free(ev);
+        return out_b;
+    }
+    double total = 0.0;
+    Py_ssize_t count = 1;
+    for (Py_ssize_t i = 0; i + 1 < E; i++) {
+        const double L = ev[i + 1] - ev[i];
+        total += ceil(L / dt);
+        double c = ceil(L / dt - 1e-9);
+        count += c < 1.0 ? 1 : (Py_ssize_t)c;
+    }
+    if (!(total < cap - 1.0)) { /* at the cap NumPy raises its own error */
+        PyMem_Free(ev);
+        Py_RETURN_NONE;
+    }
+    if (!(out_b = PyByteArray_FromStringAndSize(NULL, count * 8))) {
+        PyMem_Free(ev);
+        return NULL;
+    }
+    double *out = (double *)PyByteArray_AS_STRING(out_b);
+    Py_ssize_t k = 0;
+    int sorted = 1;
+    for (Py_ssize_t i = 0; i + 1 < E; i++) {
+        const double L = ev[i + 1] - ev[i];
+        const double cf = ceil(L / dt - 1e-9);
+        const long long c = cf < 1.0 ? 1 : (long long)cf;
+        for (long long j = 0; j < c; j++) {
+            out[k] = ev[i] + L * ((double)j / (double)c);
+            if (k > 0 && out[k] < out[k - 1]) sorted = 0;
+            k++;
+        }
+    }
+    out[k] = ev[E - 1];
+    if (out[k] < out[k - 1]) sorted = 0;
+    if (!sorted) qsort(out, (size_t)count, sizeof(double), cmp_double); /* as piecewise_times' sort */
+    PyMem_Free(ev);
+    return out_b;
+}
+
 /* ---------------------------------------------------------------- counterbalance, motor and grid power */
 
 /* out[:, axis] -= Counterbalance.torque(q[:, axis]) for q, out (N, n): Counterbalance.length and .torque,
@@ -1330,6 +1415,9 @@ static PyMethodDef methods[] = {
      "SegmentTrajectory._evaluate without jerk at sorted times t (N,) [s], written into q, qd, qdd (N, n); returns "
      "(spans (S, 2) int64, values (3, M) float64 as bytearrays, M): each segment's window [a, e) and the profile's "
      "(s, sd, sdd) on the windows of the scalar segments (bit for bit)."},
+    {"sample_grid", sample_grid, METH_VARARGS,
+     "sample_grid(events, duration, dt, cap): SegmentTrajectory.sample_times from its raw event times (float64 "
+     "bytes, bit for bit), or None where NumPy is to decide (non-finite input, dt <= 0, near the sample cap)."},
     {"counterbalance", counterbalance, METH_VARARGS,
      "counterbalance(q, out, N, n, axis, attach_radius, attach_angle, pivot_x, pivot_z, F0, k, s0): "
      "out[:, axis] -= Counterbalance.torque(q[:, axis]) for (N, n) arrays (bit for bit)."},

@@ -442,14 +442,18 @@ class SegmentTrajectory:
                 gear[need] = dyn.gear_torques(robot, Q, V, Acc)
         return self._unsort(order, q, qd, qdd, gear)
 
-    def events(self) -> np.ndarray:
-        """Sorted times [s] where a profile phase, segment or hold begins or ends."""
+    def _raw_events(self) -> np.ndarray:
+        """Every time [s] where a profile phase, segment or hold begins or ends, unsorted, repeats kept."""
         ev = [np.array([0.0, self.duration])]
         for seg in self.segments:
             ev.append(seg.t0 + seg.profile.boundaries)
         for h in self.holds:
             ev.append(np.array([h.t0, h.t1]))
-        ev = np.unique(np.concatenate(ev))
+        return np.concatenate(ev)
+
+    def events(self) -> np.ndarray:
+        """Sorted times [s] where a profile phase, segment or hold begins or ends."""
+        ev = np.unique(self._raw_events())
         return ev[(ev >= 0.0) & (ev <= self.duration)]
 
     def sample_times(self, dt: float = 0.004) -> np.ndarray:
@@ -458,6 +462,10 @@ class SegmentTrajectory:
         Each piece between consecutive events gets ``ceil(length/dt)`` equal intervals, so samples
         move continuously with the profile's phase boundaries instead of snapping to a fixed grid.
         """
+        if _native.kernels is not None:  # compiled: the same times, bit for bit
+            out = _native.kernels.sample_grid(self._raw_events(), float(self.duration), float(dt), float(MAX_SAMPLES))
+            if out is not None:
+                return np.frombuffer(out, dtype=float)
         return piecewise_times(self.events(), dt)
 
     def phase(self, t) -> np.ndarray:
