@@ -193,3 +193,117 @@ def test_property_refine_ends_on_the_admissible_side_within_tolerance(x0, shape,
     x = r if upward else 1.0 - r
     assert g([r])[0] <= 0.0
     assert x0 - 1e-12 <= x <= x0 + xtol + 1e-12
+
+
+def _refine_numpy_reference(values, bad, good, f_bad, f_good, xtol, levels, beyond=None, near_bad=()):
+    """The blend refinement as it was written on numpy arrays (session 6), kept as the reference of
+    the Python-float form the planner runs now."""
+    def estimates_of(x0, f0, side):
+        out = []
+        if not (f0 > 0.0 and np.isfinite(f0)) or not side:
+            return out
+        x1, f1 = side[0]
+        if not (np.isfinite(f1) and f1 > f0):
+            return out
+        with np.errstate(divide="ignore", invalid="ignore"):
+            b = np.float64(f1 - f0) / np.float64(x1 - x0)
+            lin = x0 - f0 / b
+            if len(side) > 1:
+                x2, f2 = side[1]
+                if np.isfinite(f2) and f2 > 0.0 and x2 != x1 and x2 != x0:
+                    c = ((f2 - f1) / (x2 - x1) - b) / (x2 - x0)
+                    B = b + c * (x0 - x1)
+                    disc = B * B - 4.0 * c * f0
+                    if disc >= 0.0 and B != 0.0:
+                        h = -2.0 * f0 / (B + np.copysign(np.sqrt(disc), B))
+                        if np.isfinite(h) and (h > 0.0) == (lin > x0):
+                            out.append(x0 + h)
+        out.append(lin)
+        return out
+
+    def inside(x, bad, w):
+        f = (np.asarray(x) - bad) / w
+        return (f > 0.0) & (f < 1.0)
+
+    offsets = np.array([-1024.0, -32.0, -1.0, 1.0, 32.0, 1024.0])
+    side = [beyond] if beyond is not None and beyond[1] > 0.0 else []
+    while abs(good - bad) > xtol:
+        w = good - bad
+        n = 2**levels
+        while n > 2 and abs(w) / n < xtol:
+            n //= 2
+        xs = bad + w * (np.arange(1, n) / n)
+        if len(near_bad):
+            xs = np.concatenate([xs, bad + w * np.asarray(near_bad, dtype=float)])
+            near_bad = ()
+        estimates = estimates_of(bad, f_bad, side)
+        if f_bad > 0.0 >= f_good and np.isfinite(f_bad) and np.isfinite(f_good):
+            estimates.append(bad + w * (f_bad / (f_bad - f_good)))
+        ins = [r for r in estimates if inside(r, bad, w)]
+        if ins or estimates:
+            r = ins[0] if ins else estimates[-1]
+            d = max(0.45 * xtol, abs(w) / (n * 4096.0)) * np.sign(w)
+            with np.errstate(invalid="ignore"):
+                probes = r + d * offsets
+                xs = np.concatenate([xs, probes[inside(probes, bad, w)]])
+        fx = np.asarray(values(xs), dtype=float)
+        order = np.argsort((xs - bad) / w, kind="stable")
+        pos = np.concatenate([[bad], xs[order], [good]])
+        val = np.concatenate([[f_bad], fx[order], [f_good]])
+        j = int(np.flatnonzero(val > 0.0)[-1])
+        run = []
+        for i in range(j - 1, -1, -1):
+            if not val[i] > 0.0 or len(run) == 2:
+                break
+            run.append((pos[i], val[i]))
+        if len(run) < 2 and j - len(run) == 0:
+            run += side[:2 - len(run)]
+        side = run
+        bad, f_bad, good, f_good = pos[j], val[j], pos[j + 1], val[j + 1]
+    return float(good)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.floats(0.001, 0.999), st.sampled_from(["linear", "tangent", "plateau", "kink", "steps", "nan"]),
+       st.booleans(), st.integers(1, 4), st.floats(0.1, 10.0), st.booleans(), st.booleans())
+def test_comparison_refine_against_its_numpy_form_point_for_point(x0, shape, upward, levels, slope, with_beyond,
+                                                                  near):
+    """The blend refinement on Python floats asks for the same points, pass for pass, and returns the same
+    point as its former numpy form, on crossings of every shape (flat and stepped sides, NaN holes), with
+    and without a known violating point beyond the bad end and the extra looks near it."""
+    from viaopt.planning.controller import _NEAR_KINEMATIC_CROSSING, _refine
+
+    def f(x):
+        d = np.asarray(x, float) - x0
+        if shape == "linear":
+            v = -slope * d
+        elif shape == "tangent":
+            v = -slope * d * np.abs(d)
+        elif shape == "plateau":
+            v = np.where(d < 0, -slope * d, -1e-9)
+        elif shape == "kink":
+            v = np.where(d < 0, -slope * d, -0.01 * slope * d)
+        elif shape == "steps":  # equal values on runs: duplicate violations
+            v = -slope * np.round(d * 50.0) / 50.0 - 1e-12
+        else:
+            v = np.where(np.abs(d - 0.01) < 0.003, np.nan, -slope * d)
+        return v
+
+    bad, good = (0.0, 1.0) if upward else (1.0, 0.0)
+    g = f if upward else (lambda x: f(1.0 - np.asarray(x, float)))
+    f_bad, f_good = float(g([bad])[0]), float(g([good])[0])
+    assume(f_bad > 0.0 >= f_good)  # a bracket (a step function may be flat at the bad end)
+    beyond = ((-0.01, float(g([-0.01])[0])) if upward else (1.01, float(g([1.01])[0]))) if with_beyond else None
+    nb = _NEAR_KINEMATIC_CROSSING if near else ()
+    asked, asked_ref = [], []
+
+    def rec(log):
+        def values(xs):
+            log.append(np.asarray(xs, float).tolist())
+            return g(xs)
+        return values
+
+    got = _refine(rec(asked), bad, good, f_bad, f_good, 1e-6, levels, beyond, nb)
+    ref = _refine_numpy_reference(rec(asked_ref), bad, good, f_bad, f_good, 1e-6, levels, beyond, nb)
+    assert asked == asked_ref
+    assert got == ref

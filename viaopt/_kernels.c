@@ -16,6 +16,7 @@
  *   chain_samples   q, q̇, q̈ of a planned trajectory's segments at sample times
  *                   (SegmentTrajectory._evaluate, bit for bit)
  *   sample_grid     a planned trajectory's phase-locked sample times (SegmentTrajectory.sample_times)
+ *   rnea_inputs, scale_columns  RNEA's inputs in URDF coordinates and its outputs' signs (robot.dynamics)
  *   counterbalance  the counterbalance torque subtracted on its axis (robot.model.Counterbalance)
  *   motor_speed, motor_torque, bus_power
  *                   motor speeds and torques, DC-bus power and the peak torque ratio of sampled
@@ -833,6 +834,64 @@ static PyObject *sample_grid(PyObject *self, PyObject *args)
 
 /* ---------------------------------------------------------------- counterbalance, motor and grid power */
 
+/* RNEA's inputs in URDF coordinates: qu = q s + offset, vu = q̇ s, au = q̈ s (Robot.to_urdf and the sign
+   products of dynamics.rnea) for (N, n) samples; and the outputs' signs back in place, x *= s. */
+static PyObject *rnea_inputs(PyObject *self, PyObject *args)
+{
+    PyObject *q_o, *qd_o, *qdd_o, *s_o, *off_o, *qu_o, *vu_o, *au_o;
+    Py_ssize_t N, n;
+    if (!PyArg_ParseTuple(args, "OOOOOnnOOO", &q_o, &qd_o, &qdd_o, &s_o, &off_o, &N, &n, &qu_o, &vu_o, &au_o))
+        return NULL;
+    if (N < 0 || n < 1) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.rnea_inputs: bad sizes");
+        return NULL;
+    }
+    bufs_t bs = {.k = 0};
+    const double *q, *qd, *qdd, *sg, *off;
+    double *qu, *vu, *au;
+    if (!(q = borrow(&bs, q_o, 0, 8, N * n, "q")) || !(qd = borrow(&bs, qd_o, 0, 8, N * n, "qd")) ||
+        !(qdd = borrow(&bs, qdd_o, 0, 8, N * n, "qdd")) || !(sg = borrow(&bs, s_o, 0, 8, n, "sign")) ||
+        !(off = borrow(&bs, off_o, 0, 8, n, "offset")) || !(qu = borrow(&bs, qu_o, 1, 8, N * n, "qu")) ||
+        !(vu = borrow(&bs, vu_o, 1, 8, N * n, "vu")) || !(au = borrow(&bs, au_o, 1, 8, N * n, "au"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    for (Py_ssize_t j = 0; j < N; j++) {
+        for (Py_ssize_t i = 0; i < n; i++) {
+            const Py_ssize_t k = j * n + i;
+            qu[k] = q[k] * sg[i] + off[i];
+            vu[k] = qd[k] * sg[i];
+            au[k] = qdd[k] * sg[i];
+        }
+    }
+    release_all(&bs);
+    Py_RETURN_NONE;
+}
+
+static PyObject *scale_columns(PyObject *self, PyObject *args)
+{
+    PyObject *x_o, *s_o;
+    Py_ssize_t N, n;
+    if (!PyArg_ParseTuple(args, "OOnn", &x_o, &s_o, &N, &n)) return NULL;
+    if (N < 0 || n < 1) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.scale_columns: bad sizes");
+        return NULL;
+    }
+    bufs_t bs = {.k = 0};
+    double *x;
+    const double *sg;
+    if (!(x = borrow(&bs, x_o, 1, 8, N * n, "x")) || !(sg = borrow(&bs, s_o, 0, 8, n, "sign"))) {
+        release_all(&bs);
+        return NULL;
+    }
+    for (Py_ssize_t j = 0; j < N; j++)
+        for (Py_ssize_t i = 0; i < n; i++) x[j * n + i] *= sg[i];
+    release_all(&bs);
+    Py_RETURN_NONE;
+}
+
+
+
 /* out[:, axis] -= Counterbalance.torque(q[:, axis]) for q, out (N, n): Counterbalance.length and .torque,
    the same operations in the same order (the C library's cos, sin and hypot, which NumPy's float64 ufuncs
    call too where they have no vector loops of their own). */
@@ -1418,6 +1477,10 @@ static PyMethodDef methods[] = {
     {"sample_grid", sample_grid, METH_VARARGS,
      "sample_grid(events, duration, dt, cap): SegmentTrajectory.sample_times from its raw event times (float64 "
      "bytes, bit for bit), or None where NumPy is to decide (non-finite input, dt <= 0, near the sample cap)."},
+    {"rnea_inputs", rnea_inputs, METH_VARARGS,
+     "rnea_inputs(q, qd, qdd, sign, offset, N, n, qu, vu, au): qu = q sign + offset, vu = qd sign, au = qdd sign "
+     "(N, n) (Robot.to_urdf and the sign products of dynamics.rnea, bit for bit)."},
+    {"scale_columns", scale_columns, METH_VARARGS, "scale_columns(x, sign, N, n): x *= sign in place (N, n)."},
     {"counterbalance", counterbalance, METH_VARARGS,
      "counterbalance(q, out, N, n, axis, attach_radius, attach_angle, pivot_x, pivot_z, F0, k, s0): "
      "out[:, axis] -= Counterbalance.torque(q[:, axis]) for (N, n) arrays (bit for bit)."},

@@ -43,6 +43,7 @@ NumPy code beside each call is their reference and fallback (:func:`kernels_enab
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Sequence
 
@@ -569,31 +570,35 @@ def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: 
     """
     if levels < 1:
         raise ValueError(f"_refine needs at least one bisection level a pass, got {levels}")
+    # (scalars as Python floats, the few points of a pass in lists: the same IEEE operations as on
+    # numpy arrays, without an array call per step)
+    bad, good, f_bad, f_good = float(bad), float(good), float(f_bad), float(f_good)
+    near_bad = [float(f) for f in near_bad]
     # violating points beyond the bad end, nearest first (from the last pass)
-    side = [beyond] if beyond is not None and beyond[1] > 0.0 else []
+    side = [(float(beyond[0]), float(beyond[1]))] if beyond is not None and beyond[1] > 0.0 else []
     while abs(good - bad) > xtol:
         w = good - bad
         n = 2**levels
         while n > 2 and abs(w) / n < xtol:
             n //= 2
-        xs = bad + w * (np.arange(1, n) / n)
-        if len(near_bad):
-            xs = np.concatenate([xs, bad + w * np.asarray(near_bad, dtype=float)])
-            near_bad = ()
+        xs = [bad + w * (i / n) for i in range(1, n)]
+        if near_bad:
+            xs += [bad + w * f for f in near_bad]
+            near_bad = []
         estimates = _crossing_estimates(bad, f_bad, side)
-        if f_bad > 0.0 >= f_good and np.isfinite(f_bad) and np.isfinite(f_good):  # false position
+        if f_bad > 0.0 >= f_good and math.isfinite(f_bad) and math.isfinite(f_good):  # false position
             estimates.append(bad + w * (f_bad / (f_bad - f_good)))
-        inside = [r for r in estimates if _inside(r, bad, w)]
+        inside = [r for r in estimates if 0.0 < (r - bad) / w < 1.0]
         if inside or estimates:
             r = inside[0] if inside else estimates[-1]
-            d = max(0.45 * xtol, abs(w) / (n * 4096.0)) * np.sign(w)  # 2 d below xtol: no pass for a last sliver
-            probes = r + d * _PROBE_OFFSETS
-            xs = np.concatenate([xs, probes[_inside(probes, bad, w)]])
-        fx = np.asarray(values(xs), dtype=float)
-        order = np.argsort((xs - bad) / w, kind="stable")
-        pos = np.concatenate([[bad], xs[order], [good]])
-        val = np.concatenate([[f_bad], fx[order], [f_good]])
-        j = int(np.flatnonzero(val > 0.0)[-1])  # the last violating point; every point after it holds
+            d = max(0.45 * xtol, abs(w) / (n * 4096.0)) * math.copysign(1.0, w)  # 2 d below xtol: no pass for a last
+            # sliver
+            xs += [x for x in (r + d * o for o in _PROBE_OFFSETS_LIST) if 0.0 < (x - bad) / w < 1.0]
+        fx = np.asarray(values(np.array(xs)), dtype=float).tolist()
+        order = sorted(range(len(xs)), key=lambda i: (xs[i] - bad) / w)  # stable, as argsort(kind="stable")
+        pos = [bad] + [xs[i] for i in order] + [good]
+        val = [f_bad] + [fx[i] for i in order] + [f_good]
+        j = max(i for i, v in enumerate(val) if v > 0.0)  # the last violating point; every point after it holds
         # the violating run before it, nearest first, continued by the old side points beyond the bad end
         run = []
         for i in range(j - 1, -1, -1):
@@ -613,6 +618,7 @@ _NEAR_KINEMATIC_CROSSING = (1.0 / 256.0, 1.0 / 64.0, 1.0 / 32.0)
 
 #: Probe offsets around the estimated crossing, in units of d (:func:`_refine`).
 _PROBE_OFFSETS = np.array([-1024.0, -32.0, -1.0, 1.0, 32.0, 1024.0])
+_PROBE_OFFSETS_LIST = _PROBE_OFFSETS.tolist()
 
 
 def _crossing_estimates(x0: float, f0: float, side: list) -> list:
@@ -620,22 +626,24 @@ def _crossing_estimates(x0: float, f0: float, side: list) -> list:
     (nearest first): the parabola's through three, the line's through two (each where it exists and
     lies on the far side of x0 from them)."""
     out: list = []
-    if not (f0 > 0.0 and np.isfinite(f0)) or not side:
+    if not (f0 > 0.0 and math.isfinite(f0)) or not side:
         return out
     x1, f1 = side[0]
-    if not (np.isfinite(f1) and f1 > f0):
+    if not (math.isfinite(f1) and f1 > f0):
         return out
+    if x1 == x0:  # an infinite slope (as numpy's arithmetic has it): the line's zero at x0, no parabola
+        return [x0]
     b = (f1 - f0) / (x1 - x0)
     lin = x0 - f0 / b
     if len(side) > 1:
         x2, f2 = side[1]
-        if np.isfinite(f2) and f2 > 0.0 and x2 != x1 and x2 != x0:
+        if math.isfinite(f2) and f2 > 0.0 and x2 != x1 and x2 != x0:
             c = ((f2 - f1) / (x2 - x1) - b) / (x2 - x0)
             B = b + c * (x0 - x1)
             disc = B * B - 4.0 * c * f0
             if disc >= 0.0 and B != 0.0:
-                h = -2.0 * f0 / (B + np.copysign(np.sqrt(disc), B))  # the root continuous with the line's
-                if np.isfinite(h) and (h > 0.0) == (lin > x0):
+                h = -2.0 * f0 / (B + math.copysign(math.sqrt(disc), B))  # the root continuous with the line's
+                if math.isfinite(h) and (h > 0.0) == (lin > x0):
                     out.append(x0 + h)
     out.append(lin)
     return out

@@ -74,6 +74,19 @@ def rnea(robot: Robot, q, qd, qdd) -> np.ndarray:
     n = robot.dof
     q, qd, qdd = _as2d(q, n), _as2d(qd, n), _as2d(qdd, n)
     sign = robot.axis_sign
+    k = _native.kernels
+    if k is not None and q.shape == qd.shape == qdd.shape and robot.model.nq == n == robot.model.nv:
+        # the coordinate changes compiled (the same products); Pinocchio's RNEA between them
+        N = q.shape[0]
+        qu, vu, au = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
+        c = np.ascontiguousarray
+        k.rnea_inputs(c(q), c(qd), c(qdd), _axis(sign, n), _axis(robot.axis_offset, n), N, n, qu, vu, au)
+        out = rnea_urdf(robot.model, qu, vu, au)
+        if out.flags.c_contiguous:
+            k.scale_columns(out, _axis(sign, n), N, n)
+        else:
+            out *= sign
+        return out[0] if single else out
     out = rnea_urdf(robot.model, robot.to_urdf(q), qd * sign, qdd * sign)
     out *= sign
     return out[0] if single else out
