@@ -1208,9 +1208,11 @@ static PyObject *line_table(PyObject *self, PyObject *args)
 
 /* The worst ratio (and its column) over the phase-locked samples of the profile with phases
    [Tj, Tc, Tj, Tv, Tj, Tc, Tj] and jerk Jk, stretched in time by 1/il (_LineRatio._samples/_worst). */
-static void line_worst_core(const double *tab, Py_ssize_t K, Py_ssize_t n, const double *fc, const double *om,
-                            double Jk, double Tj, double Tc, double Tv, double il, int m_short, int m_long,
-                            double *best_out, Py_ssize_t *col_out)
+#define LW_BLOCK 8
+
+static inline __attribute__((always_inline)) void line_worst_body(
+    const double *tab, Py_ssize_t K, Py_ssize_t n, const double *fc, const double *om, double Jk, double Tj, double Tc,
+    double Tv, double il, int m_short, int m_long, double *best_out, Py_ssize_t *col_out)
 {
     const double d[7] = {Tj, Tc, Tj, Tv, Tj, Tc, Tj};
     const double js[7] = {Jk, 0.0, -Jk, 0.0, -Jk, 0.0, Jk};
@@ -1219,7 +1221,7 @@ static void line_worst_core(const double *tab, Py_ssize_t K, Py_ssize_t n, const
     double best = -INFINITY;
     Py_ssize_t best_col = 0;
     double p = 0.0, v = 0.0, a = 0.0;
-    double y[64];
+    double y[LW_BLOCK][64];
     for (int k = 0; k < 7; k++) {
         const double T = d[k], jk = js[k];
         const int keep = (k % 2 == 0) || (k == 3 && cruise) || ((k == 1 || k == 5) && plateau);
@@ -1229,36 +1231,72 @@ static void line_worst_core(const double *tab, Py_ssize_t K, Py_ssize_t n, const
             const double cs[4] = {p, v * T, a * T * T / 2, jk * pow(T, 3.0) / 6};
             const double cv[3] = {v, a * T, jk * T * T / 2};
             const double ca[2] = {a, jk * T};
-            for (int c = 0; c < cnt; c++) {
-                const double f = (double)c / cnt, f2 = f * f, f3 = f2 * f;
-                const double s = cs[0] + cs[1] * f + cs[2] * f2 + cs[3] * f3;
-                const double sd = cv[0] + cv[1] * f + cv[2] * f2;
-                const double sdd = ca[0] + ca[1] * f;
-                const double x = s * (double)(K - 1);
-                /* the interval (NumPy's int cast and minimum; s < 0 or NaN cannot come from a profile, kept in bounds) */
-                const Py_ssize_t i = !(x >= 0.0) ? 0 : x >= (double)(K - 2) ? K - 2 : (Py_ssize_t)x;
-                const double t = x - (double)i;
-                const double tp[4] = {1.0, t, t * t, t * t * t};
-                const double sdl = sd * il;
-                const double mm[4] = {sdd * il2, sd * sd * il2, 1.0, sdl};
-                const double *tb = tab + i * 16 * 2 * n;
-                for (Py_ssize_t o = 0; o < 2 * n; o++) y[o] = 0.0;
+            /* in blocks of samples, their sums interleaved (each sample's terms still added in their order:
+               the same numbers; independent chains overlap in the pipeline) */
+            for (int c0 = 0; c0 < cnt; c0 += LW_BLOCK) {
+                const int nb = cnt - c0 < LW_BLOCK ? cnt - c0 : LW_BLOCK;
+                double tp[LW_BLOCK][4], mm[LW_BLOCK][4], sdl[LW_BLOCK];
+                const double *tb[LW_BLOCK];
+                for (int b = 0; b < nb; b++) {
+                    const int c = c0 + b;
+                    const double f = (double)c / cnt, f2 = f * f, f3 = f2 * f;
+                    const double s = cs[0] + cs[1] * f + cs[2] * f2 + cs[3] * f3;
+                    const double sd = cv[0] + cv[1] * f + cv[2] * f2;
+                    const double sdd = ca[0] + ca[1] * f;
+                    const double x = s * (double)(K - 1);
+                    /* the interval (NumPy's int cast and minimum; s < 0 or NaN cannot come from a profile, kept in
+                       bounds) */
+                    const Py_ssize_t i = !(x >= 0.0) ? 0 : x >= (double)(K - 2) ? K - 2 : (Py_ssize_t)x;
+                    const double t = x - (double)i;
+                    tp[b][0] = 1.0;
+                    tp[b][1] = t;
+                    tp[b][2] = t * t;
+                    tp[b][3] = t * t * t;
+                    sdl[b] = sd * il;
+                    mm[b][0] = sdd * il2;
+                    mm[b][1] = sd * sd * il2;
+                    mm[b][2] = 1.0;
+                    mm[b][3] = sdl[b];
+                    tb[b] = tab + i * 16 * 2 * n;
+                    for (Py_ssize_t o = 0; o < 2 * n; o++) y[b][o] = 0.0;
+                }
+                /* the table's structural zeros are skipped: the ṡ rows of the powers t¹…t³ and the gear half
+                   of t⁰'s (adding w · 0 leaves a sum that started at +0 unchanged, so the same numbers) */
                 for (int pw = 0; pw < 4; pw++) {
-                    for (int q = 0; q < 4; q++) {
-                        const double w = tp[pw] * mm[q];
-                        const double *row = tb + (pw * 4 + q) * 2 * n;
-                        for (Py_ssize_t o = 0; o < 2 * n; o++) y[o] += w * row[o];
+                    for (int q = 0; q < 3; q++) {
+                        for (int b = 0; b < nb; b++) {
+                            const double w = tp[b][pw] * mm[b][q];
+                            const double *row = tb[b] + (pw * 4 + q) * 2 * n;
+                            for (Py_ssize_t o = 0; o < 2 * n; o++) y[b][o] += w * row[o];
+                        }
+                    }
+                    if (pw == 0) {
+                        for (int b = 0; b < nb; b++) {
+                            const double w = tp[b][0] * mm[b][3];
+                            const double *row = tb[b] + 3 * 2 * n;
+                            for (Py_ssize_t o = n; o < 2 * n; o++) y[b][o] += w * row[o];
+                        }
                     }
                 }
-                for (Py_ssize_t o = 0; o < n; o++) {
-                    const double x = sdl * om[o]; /* tanh is ±1 to the last bit beyond |x| = 22 */
-                    y[n + o] += fc[o] * (x > 22.0 ? 1.0 : x < -22.0 ? -1.0 : tanh(x));
-                }
-                for (Py_ssize_t o = 0; o < 2 * n; o++) {
-                    const double r = fabs(y[o]);
-                    if (r > best) {
-                        best = r;
-                        best_col = o;
+                for (int b = 0; b < nb; b++) {
+                    for (Py_ssize_t o = 0; o < n; o++) { /* the gear columns */
+                        const double r = fabs(y[b][o]);
+                        if (r > best) {
+                            best = r;
+                            best_col = o;
+                        }
+                    }
+                    for (Py_ssize_t o = 0; o < n; o++) { /* the motor columns, with Coulomb friction */
+                        const double m = y[b][n + o];
+                        /* |m + f_c sgn| <= |m| + |f_c| in floating point too (rounding is monotone): where that is
+                           below the best so far, this column cannot become it and its tanh is not needed */
+                        if (fabs(m) + fabs(fc[o]) < best) continue;
+                        const double x = sdl[b] * om[o]; /* tanh is ±1 to the last bit beyond |x| = 22 */
+                        const double r = fabs(m + fc[o] * (x > 22.0 ? 1.0 : x < -22.0 ? -1.0 : tanh(x)));
+                        if (r > best) {
+                            best = r;
+                            best_col = n + o;
+                        }
                     }
                 }
             }
@@ -1269,6 +1307,17 @@ static void line_worst_core(const double *tab, Py_ssize_t K, Py_ssize_t n, const
     }
     *best_out = best;
     *col_out = best_col;
+}
+
+/* line_worst_body, with six axes (every robot viaopt ships) compiled for that constant. */
+static void line_worst_core(const double *tab, Py_ssize_t K, Py_ssize_t n, const double *fc, const double *om,
+                            double Jk, double Tj, double Tc, double Tv, double il, int m_short, int m_long,
+                            double *best_out, Py_ssize_t *col_out)
+{
+    if (n == 6)
+        line_worst_body(tab, K, 6, fc, om, Jk, Tj, Tc, Tv, il, m_short, m_long, best_out, col_out);
+    else
+        line_worst_body(tab, K, n, fc, om, Jk, Tj, Tc, Tv, il, m_short, m_long, best_out, col_out);
 }
 
 static PyObject *line_worst(PyObject *self, PyObject *args)
