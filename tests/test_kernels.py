@@ -18,6 +18,37 @@ from viaopt.robot import load_robot
 KERNELS = ctl._kernels
 
 
+class _Spy:
+    """The kernels module, counting the calls of each kernel (so that a comparison test knows the compiled
+    side really ran instead of declining to the NumPy code it is compared with)."""
+
+    def __init__(self, module):
+        self._module, self.calls, self.answers = module, {}, {}
+
+    def __getattr__(self, name):
+        f = getattr(self._module, name)
+
+        def counted(*a):
+            self.calls[name] = self.calls.get(name, 0) + 1
+            out = f(*a)
+            if out is not None:  # (a kernel that may decline answers None)
+                self.answers[name] = self.answers.get(name, 0) + 1
+            return out
+
+        return counted
+
+
+@pytest.fixture
+def spy(monkeypatch):
+    """The kernels behind a counting spy, wherever they are looked up."""
+    from viaopt import _native
+
+    s = _Spy(KERNELS)
+    monkeypatch.setattr(_native, "kernels", s)
+    monkeypatch.setattr(ctl, "_kernels", s)
+    return s
+
+
 def test_comparison_kernels_are_built():
     """The install compiles them (pyproject's ext-modules): every other test here compares them."""
     assert KERNELS is not None, "viaopt._kernels is missing: reinstall with a C compiler (make test does)"
@@ -120,7 +151,7 @@ def test_comparison_compiled_line_ratio_against_numpy(paper, robot_name, monkeyp
 
 
 @pytest.mark.parametrize("robot_name", ["kr210", "kr16", "kr210t"])
-def test_comparison_compiled_line_table_against_numpy_bit_for_bit(paper, robot_name, monkeypatch):
+def test_comparison_compiled_line_table_against_numpy_bit_for_bit(paper, robot_name, monkeypatch, spy):
     """line_table (a line's Hermite coefficients and the segment's ratio table, Coulomb ratios, speed
     scales and end sample) gives the NumPy code's numbers exactly, on random lines and grids, with and
     without a motor temperature; on an unevenly spaced grid it declines and NumPy builds them."""
@@ -136,11 +167,13 @@ def test_comparison_compiled_line_table_against_numpy_bit_for_bit(paper, robot_n
             for temperature in (None, 60.0):
                 got_c = dyn.line_coefficients(robot, qa, dq, n_grid)
                 ref_c = dyn.line_coefficients(robot, qa, dq, n_grid)
+                before = spy.answers.get("line_table", 0)
                 got = ctl._LineRatio(robot, dq, got_c, 1.0, 1.0, 1.0, 4, 8, temperature)
+                assert spy.answers["line_table"] == before + 1  # the compiled call built it (and the coefficients)
                 monkeypatch.setattr(ctl, "_kernels", None)
                 ref = ctl._LineRatio(robot, dq, ref_c, 1.0, 1.0, 1.0, 4, 8, temperature)
-                monkeypatch.setattr(ctl, "_kernels", KERNELS)
-                assert "_C" in got_c.__dict__  # the compiled call made the coefficients too
+                monkeypatch.setattr(ctl, "_kernels", spy)
+                assert "_C" in got_c.__dict__
                 np.testing.assert_array_equal(got_c._C, ref_c._poly())
                 for x, y in ((got.table, ref.table), (got.coulomb, ref.coulomb), (got.omega_s, ref.omega_s)):
                     np.testing.assert_array_equal(x, y)
@@ -211,7 +244,7 @@ def test_comparison_compiled_time_at_position_and_line_torques_against_numpy(pap
 
 
 @pytest.mark.parametrize("robot_name", ["kr210", "kr210t"])
-def test_comparison_compiled_trajectory_samples_against_numpy_bit_for_bit(paper, robot_name, monkeypatch):
+def test_comparison_compiled_trajectory_samples_against_numpy_bit_for_bit(paper, robot_name, monkeypatch, spy):
     """chain_samples (a planned trajectory's q, q̇, q̈ at sample times, and the path parameter on each
     segment's window) gives SegmentTrajectory's NumPy evaluation byte for byte (signs of zero too), on
     phase- and time-synchronous chains with holds, at phase-locked, random and out-of-range times."""
@@ -226,12 +259,14 @@ def test_comparison_compiled_trajectory_samples_against_numpy_bit_for_bit(paper,
         assert tr._kernel_chain() is not None
         for t in (tr.sample_times(0.004), np.sort(rng.uniform(-0.5, tr.duration + 0.5, 300)),
                   rng.uniform(0.0, tr.duration, 50)):
+            before = spy.calls.get("chain_samples", 0)
             got = tr._evaluate(np.sort(t), jerk=False)
             got_at = tr.at(t)
+            assert spy.calls["chain_samples"] == before + 2
             monkeypatch.setattr(_native, "kernels", None)
             ref = tr._evaluate(np.sort(t), jerk=False)
             ref_at = tr.at(t)
-            monkeypatch.setattr(_native, "kernels", KERNELS)
+            monkeypatch.setattr(_native, "kernels", spy)
             for x, y in zip(got[:3] + got_at, ref[:3] + ref_at):
                 assert x.shape == y.shape and x.tobytes() == y.tobytes()
             for (a, e, vals), (a_ref, e_ref, vals_ref), seg in zip(got[4], ref[4], tr.segments):
@@ -240,6 +275,14 @@ def test_comparison_compiled_trajectory_samples_against_numpy_bit_for_bit(paper,
                     for x, y in zip(vals, vals_ref[:3]):
                         assert x.tobytes() == y.tobytes()
             checked += t.size
+        # NaN times (numpy sorts them last; the compiled path leaves such calls to it)
+        for t in ([np.nan], [0.1, np.nan, 0.3]):
+            got_at = tr.at(t)
+            monkeypatch.setattr(_native, "kernels", None)
+            ref_at = tr.at(t)
+            monkeypatch.setattr(_native, "kernels", spy)
+            for x, y in zip(got_at, ref_at):
+                assert x.tobytes() == y.tobytes()
     assert checked > 5000
 
 
@@ -282,7 +325,7 @@ def _same_bytes(x, y):
 
 
 @pytest.mark.parametrize("robot_name", ["kr210", "kr16"])
-def test_comparison_compiled_sampled_dynamics_against_numpy_bit_for_bit(robot_name, monkeypatch):
+def test_comparison_compiled_sampled_dynamics_against_numpy_bit_for_bit(robot_name, monkeypatch, spy):
     """counterbalance, motor_speed/motor_torque and bus_power (the counterbalance torque, the motor
     torques and speeds, the DC-bus power and the peak torque ratio of sampled dynamics) give NumPy's
     numbers byte for byte, with and without a motor temperature, on random and on still samples."""
@@ -300,11 +343,26 @@ def test_comparison_compiled_sampled_dynamics_against_numpy_bit_for_bit(robot_na
             monkeypatch.setattr(_native, "kernels", None)
             ref = dyn.motor_state(robot, q, qd, qdd, temperature)
             ref_p = (np.sum(ref.tau * ref.omega, axis=1), dyn.max_torque_ratio(robot, ref.tau, ref.gear))
-            monkeypatch.setattr(_native, "kernels", KERNELS)
+            monkeypatch.setattr(_native, "kernels", spy)
             for x, y in ((got.tau, ref.tau), (got.omega, ref.omega), (got.gear, ref.gear),
                          (got.friction, ref.friction), (got_p[0], ref_p[0])):
                 _same_bytes(x, y)
             assert got_p[1] == ref_p[1]
+    for name in ("motor_speed", "motor_torque", "bus_power", "rnea_inputs", "scale_columns"):
+        assert spy.calls.get(name, 0) >= 8, name
+    if robot.counterbalance is not None:
+        assert spy.calls.get("counterbalance", 0) >= 8
+    # the bus power and the peak alone: motor- or gear-dominated samples, still rows of negative torques
+    for scale_tau, scale_gear in ((1.0, 1e-3), (1e-3, 1.0), (1.0, 1.0)):
+        tau = rng.normal(0.0, 1.0, (60, robot.dof)) * robot.max_motor_torque * scale_tau
+        gear = rng.normal(0.0, 1.0, (60, robot.dof)) * robot.max_gear_torque * scale_gear
+        omega = rng.normal(0.0, 50.0, (60, robot.dof))
+        tau[:5] = -np.abs(tau[:5])
+        omega[:5] = 0.0  # Σ of -0 products: +0 as numpy sums
+        got_p = dyn.bus_power_and_peak(robot, tau, omega, gear)
+        ref_p = (np.sum(tau * omega, axis=1), dyn.max_torque_ratio(robot, tau, gear))
+        _same_bytes(got_p[0], ref_p[0])
+        assert got_p[1] == ref_p[1]
     if robot.counterbalance is not None:  # the balanced axis' column changed, the others not
         q = rng.uniform(robot.q_min, robot.q_max, (50, robot.dof))
         z = np.zeros_like(q)
@@ -313,7 +371,7 @@ def test_comparison_compiled_sampled_dynamics_against_numpy_bit_for_bit(robot_na
         assert np.count_nonzero(np.delete(cb, robot.counterbalance.axis, axis=1)) == 0
 
 
-def test_comparison_compiled_grid_energy_against_numpy_bit_for_bit(monkeypatch):
+def test_comparison_compiled_grid_energy_against_numpy_bit_for_bit(monkeypatch, spy):
     """grid_parts (the grid energy's integrand and powers) gives grid_energy's NumPy numbers byte for
     byte: power crossing zero within intervals, exact zeros, equal samples, recuperation, idle and hold
     phases; the DC-link capacitor option keeps the NumPy path."""
@@ -330,23 +388,25 @@ def test_comparison_compiled_grid_energy_against_numpy_bit_for_bit(monkeypatch):
         p = rng.normal(0.0, 3000.0, N)
         p[rng.integers(0, N, max(1, N // 10))] = -robot.energy.P_l_DC_W  # x exactly 0
         phase = np.where(rng.uniform(size=N) < 0.2, "IDLE", np.where(rng.uniform(size=N) < 0.2, "HOLD", "MOTION"))
+        p[rng.integers(0, N, max(1, N // 10))] = -0.0
         for params in (robot.energy, _replace(robot.energy, recuperation_efficiency=0.4),
-                       _replace(robot.energy, dc_capacitance_F=0.002)):
+                       _replace(robot.energy, P_l_DC_W=-0.0), _replace(robot.energy, dc_capacitance_F=0.002)):
             for ph in (None, phase):
                 got = grid_energy(t, p, params, ph)
                 monkeypatch.setattr(_native, "kernels", None)
                 ref = grid_energy(t, p, params, ph)
-                monkeypatch.setattr(_native, "kernels", KERNELS)
+                monkeypatch.setattr(_native, "kernels", spy)
                 for f in ("E_grid_J", "E_resistor_J", "E_recuperated_J", "E_stored_end_J"):
                     assert getattr(got, f) == getattr(ref, f), f
                 assert got.E_by_phase_J == ref.E_by_phase_J
                 for f in ("p_grid", "p_r"):
                     _same_bytes(getattr(got, f), getattr(ref, f))
                 checked += 1
-    assert checked == 5 * 3 * 2
+    assert checked == 5 * 4 * 2
+    assert spy.calls["grid_parts"] == 5 * 3 * 2  # compiled wherever there is no capacitor
 
 
-def test_comparison_compiled_sample_times_against_numpy_bit_for_bit(paper, monkeypatch):
+def test_comparison_compiled_sample_times_against_numpy_bit_for_bit(paper, monkeypatch, spy):
     """sample_grid (a trajectory's phase-locked sample times) gives SegmentTrajectory.sample_times'
     NumPy times byte for byte at spacings from 0.3 ms to 1 s, with holds; a bad spacing raises the same
     InputError on both paths."""
@@ -359,10 +419,12 @@ def test_comparison_compiled_sample_times_against_numpy_bit_for_bit(paper, monke
         motions = [replace(m, hold_s=0.25) if k == len(motions) - 1 else m for k, m in enumerate(motions)]
         tr = ControllerPlanner().plan(robot, start, motions).trajectory
         for dt in (1.0, 0.016, 0.004, 0.0037, 0.001, 0.0003):
+            before = spy.answers.get("sample_grid", 0)
             got = tr.sample_times(dt)
+            assert spy.answers["sample_grid"] == before + 1
             monkeypatch.setattr(_native, "kernels", None)
             ref = tr.sample_times(dt)
-            monkeypatch.setattr(_native, "kernels", KERNELS)
+            monkeypatch.setattr(_native, "kernels", spy)
             _same_bytes(got, ref)
             checked += got.size
         for bad in (0.0, -0.004, float("nan"), float("inf")):

@@ -796,18 +796,18 @@ static PyObject *sample_grid(PyObject *self, PyObject *args)
         PyMem_Free(ev);
         return out_b;
     }
-    double total = 0.0;
-    Py_ssize_t count = 1;
+    double total = 0.0, count_d = 1.0;
     for (Py_ssize_t i = 0; i + 1 < E; i++) {
         const double L = ev[i + 1] - ev[i];
         total += ceil(L / dt);
         double c = ceil(L / dt - 1e-9);
-        count += c < 1.0 ? 1 : (Py_ssize_t)c;
+        count_d += c < 1.0 ? 1.0 : c;
     }
-    if (!(total < cap - 1.0)) { /* at the cap NumPy raises its own error */
+    if (!(total < cap - 1.0 && count_d < cap)) { /* at the cap NumPy raises its own error */
         PyMem_Free(ev);
         Py_RETURN_NONE;
     }
+    const Py_ssize_t count = (Py_ssize_t)count_d;
     if (!(out_b = PyByteArray_FromStringAndSize(NULL, count * 8))) {
         PyMem_Free(ev);
         return NULL;
@@ -992,9 +992,10 @@ static PyObject *motor_torque(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
-/* NumPy's maximum and minimum of two doubles (a NaN propagates). */
-static inline double np_max(double a, double b) { return (a >= b || isnan(a)) ? a : b; }
-static inline double np_min(double a, double b) { return (a <= b || isnan(a)) ? a : b; }
+/* NumPy's maximum and minimum of two doubles: a NaN propagates, and of equal ones (-0 and +0) the second
+   is taken, as numpy's loops do. */
+static inline double np_max(double a, double b) { return (a > b || isnan(a)) ? a : b; }
+static inline double np_min(double a, double b) { return (a < b || isnan(a)) ? a : b; }
 
 /* The DC-bus power Σ τ ω per sample (summed over the axes in order, as numpy sums a row of fewer than 8)
    and the largest torque ratio max(|τ|/τ_max, |gear|/gear_max) (dynamics.max_torque_ratio); (N, n). */
@@ -1020,8 +1021,8 @@ static PyObject *bus_power(PyObject *self, PyObject *args)
     for (Py_ssize_t i = 0; i < n; i++) tm[i] = gm[i] = -INFINITY;
     for (Py_ssize_t j = 0; j < N; j++) {
         const double *tr = tau + j * n, *w = om + j * n, *g = gear + j * n;
-        double acc = tr[0] * w[0];
-        for (Py_ssize_t i = 1; i < n; i++) acc = acc + tr[i] * w[i];
+        double acc = 0.0; /* numpy's row sum starts from +0 (a row of -0 products sums to +0) */
+        for (Py_ssize_t i = 0; i < n; i++) acc = acc + tr[i] * w[i];
         p[j] = acc;
         for (Py_ssize_t i = 0; i < n; i++) {
             tm[i] = np_max(tm[i], fabs(tr[i]));

@@ -961,7 +961,8 @@ class _LineRatio:
             return
         u = robot.gear_ratio
         fc, fv = robot.friction(temperature_C)
-        if _kernels is not None and self.K >= 3 and self._compiled_table(robot, dq, coeffs, fc, fv, temperature_C):
+        if _kernels is not None and 3 <= self.K <= 1 << 20 and n <= 32 and \
+                self._compiled_table(robot, dq, coeffs, fc, fv, temperature_C):
             return
         tmax, gmax = robot.max_motor_torque, robot.max_gear_torque
         C = coeffs._poly().reshape(self.K - 1, 4, 3, n)  # interval, power of t, (A, B, G), axis

@@ -297,7 +297,7 @@ class SegmentTrajectory:
     def _evaluate_compiled(self, t: np.ndarray):
         """:meth:`_evaluate` without jerk in one compiled call (bit for bit), or None where it cannot."""
         ch = self._kernel_chain()
-        if ch is None or _native.kernels is None:
+        if ch is None or _native.kernels is None or not np.isfinite(t).all():  # NaN times: numpy's ordering
             return None
         N, n = t.size, self.q0.size
         q, qd, qdd = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))

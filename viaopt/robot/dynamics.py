@@ -108,6 +108,27 @@ def counterbalance_torque(robot: Robot, q) -> np.ndarray:
     return out
 
 
+_CB_EXACT: dict = {}
+
+
+def _cb_kernel_exact(k, cb) -> bool:
+    """Whether the compiled counterbalance gives :meth:`Counterbalance.torque`'s numbers on this machine
+    (checked once per counterbalance on 4096 angles over ±2π): the kernel calls the C library's cos, sin
+    and hypot, which NumPy's float64 ufuncs call too unless a NumPy build brings vector loops of its own
+    (then the NumPy code runs)."""
+    hit = _CB_EXACT.get(cb)
+    if hit is None:
+        n = cb.axis + 1
+        ang = np.linspace(-2.0 * np.pi, 2.0 * np.pi, 4096)
+        Q = np.zeros((ang.size, n))
+        Q[:, cb.axis] = ang
+        out = np.ones((ang.size, n))
+        k.counterbalance(Q, out, ang.size, n, cb.axis, cb.attach_radius_m, cb.attach_angle_rad, cb.pivot_m[0],
+                         cb.pivot_m[1], cb.F0_N, cb.k_N_per_m, cb.s0_m)
+        hit = _CB_EXACT[cb] = out[:, cb.axis].tobytes() == (1.0 - cb.torque(ang)).tobytes()
+    return hit
+
+
 def gear_torques(robot: Robot, q, qd, qdd) -> np.ndarray:
     """Gear output torques ``M q̈ + c + g − tau_cb`` [N·m, joint side]."""
     out = rnea(robot, q, qd, qdd)
@@ -122,7 +143,7 @@ def _subtract_counterbalance(robot: Robot, out: np.ndarray, q) -> None:
     if cb is None:
         return
     k = _native.kernels
-    if k is not None and out.ndim == 2 and out.flags.c_contiguous and out.dtype == float:  # compiled, bit for bit
+    if k is not None and out.ndim == 2 and out.flags.c_contiguous and out.dtype == float and _cb_kernel_exact(k, cb):
         q = np.ascontiguousarray(q, dtype=float)
         if q.shape == out.shape:
             k.counterbalance(q, out, out.shape[0], out.shape[1], cb.axis, cb.attach_radius_m, cb.attach_angle_rad,
