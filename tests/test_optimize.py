@@ -8,8 +8,6 @@ import pytest
 from viaopt.optimize import Box, FD_STEP_RAD, OptimizeOptions, optimize_motion
 from viaopt.optimize.core import MotionProblem
 from viaopt.planning import motion
-from viaopt.robot import load_robot
-from viaopt.report.paper import TRAJECTORIES_DEG
 
 
 def test_energy_t1_saves_at_equal_time(kr210, paper):
@@ -292,25 +290,3 @@ def test_workers_after_a_cancelled_wait_and_a_worker_error_answer_the_right_poin
             for _ in range(3):
                 pool.evaluate([np.array([0.0, 1.0])], 0.0, cancelled)
     assert prob._pool is None
-
-
-def test_comparison_optimum_does_not_depend_on_the_blas_thread_count():
-    """The same optimum, evaluation for evaluation, with one BLAS thread and with two: SLSQP's LAPACK
-    rounds differently on more threads (T4's energy problem took 1078 evaluations on one OpenBLAS thread
-    and 1076 on two before the solve pinned BLAS to one), so without the pin the optimum would follow the
-    machine's core count."""
-    from threadpoolctl import threadpool_info, threadpool_limits
-
-    robot = load_robot("kr210")
-    a, b = TRAJECTORIES_DEG["T4"]
-    runs = []
-    for threads in (1, 2):
-        with threadpool_limits(threads, user_api="blas"):
-            r = optimize_motion(robot, np.radians(a), motion(np.radians(b)), OptimizeOptions(objective="energy",
-                                                                                            workers=2))
-            runs.append((r.nfev, r.optimized.cycle_energy_J, r.optimized.travel_time_s, r.optimized.via_rad.tobytes()))
-    assert runs[0] == runs[1]
-    # and the caller's own BLAS setting is given back afterwards
-    with threadpool_limits(2, user_api="blas"):
-        optimize_motion(robot, np.radians(a), motion(np.radians(b)), OptimizeOptions(objective="time", workers=1))
-        assert all(p["num_threads"] == 2 for p in threadpool_info() if p["user_api"] == "blas")

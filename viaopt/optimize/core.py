@@ -801,36 +801,6 @@ def _slsqp(problem: MotionProblem, p0: np.ndarray, maxiter: int):
     return res
 
 
-_BLAS_LOCK = threading.Lock()
-_BLAS_STATE = {"users": 0, "limits": None}
-
-
-@contextmanager
-def single_threaded_blas():
-    """BLAS and LAPACK on one thread while any solve runs (reference counted across threads).
-
-    SLSQP's linear algebra (SciPy's LAPACK) partitions its work by the number of BLAS threads, so its
-    rounding, and with it the path of the solver and the optimum it reaches, would depend on the
-    machine's core count (measured: T3's energy optimum took 2035 evaluations with two or four
-    OpenBLAS threads, 1885 with one).  On one thread the optimum is the same on every core count; the
-    solver's matrices are a few dozen rows, which gain nothing from threads (the parent process saves
-    the spinning of idle BLAS threads)."""
-    from threadpoolctl import threadpool_limits
-
-    with _BLAS_LOCK:
-        if _BLAS_STATE["users"] == 0:
-            _BLAS_STATE["limits"] = threadpool_limits(1, user_api="blas")
-        _BLAS_STATE["users"] += 1
-    try:
-        yield
-    finally:
-        with _BLAS_LOCK:
-            _BLAS_STATE["users"] -= 1
-            if _BLAS_STATE["users"] == 0:
-                _BLAS_STATE["limits"].restore_original_limits()
-                _BLAS_STATE["limits"] = None
-
-
 def optimize_motion(robot: Robot, q_a, original: Motion, options: OptimizeOptions | None = None,
                     planner: Planner | None = None,
                     progress: Callable[[str, int, int], None] | None = None) -> OptimizeResult:
@@ -852,15 +822,9 @@ def optimize_motion(robot: Robot, q_a, original: Motion, options: OptimizeOption
 
     With ``n_vias = K > 1`` the problem with K − 1 via-points is solved too and the better result is
     returned (so K via-points never do worse than fewer: "up to K")."""
-    with single_threaded_blas():
-        return _optimize_motion(robot, q_a, original, options, planner, progress)
-
-
-def _optimize_motion(robot: Robot, q_a, original: Motion, options: OptimizeOptions | None,
-                     planner: Planner | None, progress) -> OptimizeResult:
     opt = options or OptimizeOptions()
     if opt.n_vias > 1:
-        fewer = _optimize_motion(robot, q_a, original, replace(opt, n_vias=opt.n_vias - 1), planner, progress)
+        fewer = optimize_motion(robot, q_a, original, replace(opt, n_vias=opt.n_vias - 1), planner, progress)
         more = _optimize_k(robot, q_a, original, opt, planner, progress,
                            extra_starts=_refined_start(q_a, original, fewer, opt))
         key = objective_spec(opt.objective).key
