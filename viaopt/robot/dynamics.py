@@ -125,6 +125,8 @@ def _cb_kernel_exact(k, cb) -> bool:
         out = np.ones((ang.size, n))
         k.counterbalance(Q, out, ang.size, n, cb.axis, cb.attach_radius_m, cb.attach_angle_rad, cb.pivot_m[0],
                          cb.pivot_m[1], cb.F0_N, cb.k_N_per_m, cb.s0_m)
+        if len(_CB_EXACT) >= 1024:  # (a calibration makes many counterbalances: forget the old answers)
+            _CB_EXACT.clear()
         hit = _CB_EXACT[cb] = out[:, cb.axis].tobytes() == (1.0 - cb.torque(ang)).tobytes()
     return hit
 
