@@ -24,9 +24,10 @@
  *   grid_parts      the grid energy's integrand per interval (energy.grid)
  *   line_table      LineCoefficients._poly and _LineRatio's ratio table of one line (bit for bit)
  *   line_worst      the worst torque ratio of one straight-line segment for a double-S profile
- *                   (_LineRatio.acc / .time; equal up to the order of a few sums and tanh)
+ *                   (_LineRatio.acc / .time; equal up to the order of a few sums and tanh; it skips
+ *                   only work that cannot change its result)
  *
- * Arrays arrive as C-contiguous float64 (int64 for indices) buffers; outputs are written into
+ * Arrays arrive as C-contiguous float64 (int64 for indices, uint8 for flags) buffers; outputs are written into
  * buffers the caller allocated.  No NumPy headers: the buffer protocol only.  Built without
  * floating-point contraction (setup: -ffp-contract=off) so that every + and * rounds as NumPy's do.
  *
