@@ -164,6 +164,33 @@ def test_property_time_sync_velocity_gives_the_duration(V, A, J, stretch):
     assert v == pytest.approx(ref, rel=1e-12)
 
 
+def _crossing(x0, shape, slope, upward):
+    """A violation with one crossing at x0 (violating below it) of the given shape, and the bracket
+    (bad, good, g) on [0, 1] pointing either way: the downward one sees it mirrored (x → 1 − x).
+
+    Shapes: linear, tangent, plateau (flat on the admissible side), kink, steps (equal values on runs:
+    duplicate violations), nan (a hole of NaN just above the crossing)."""
+    def f(x):
+        d = np.asarray(x, float) - x0
+        if shape == "linear":
+            return -slope * d
+        if shape == "tangent":
+            return -slope * d * np.abs(d)
+        if shape == "plateau":
+            return np.where(d < 0, -slope * d, -1e-9)
+        if shape == "kink":
+            return np.where(d < 0, -slope * d, -0.01 * slope * d)
+        if shape == "steps":
+            return -slope * np.round(d * 50.0) / 50.0 - 1e-12
+        if shape == "nan":
+            return np.where(np.abs(d - 0.01) < 0.003, np.nan, -slope * d)
+        raise ValueError(shape)
+
+    if upward:
+        return 0.0, 1.0, f
+    return 1.0, 0.0, lambda x: f(1.0 - np.asarray(x, float))
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.floats(0.01, 0.99), st.sampled_from(["linear", "tangent", "plateau", "kink"]), st.booleans(),
        st.integers(1, 4), st.floats(0.1, 10.0))
@@ -173,22 +200,8 @@ def test_property_refine_ends_on_the_admissible_side_within_tolerance(x0, shape,
     lies within xtol of x0, whichever way the bracket points."""
     from viaopt.planning.controller import _refine
 
-    def f(x):
-        d = np.asarray(x, float) - x0  # violating below x0
-        if shape == "linear":
-            v = -slope * d
-        elif shape == "tangent":
-            v = -slope * d * np.abs(d)
-        elif shape == "plateau":
-            v = np.where(d < 0, -slope * d, -1e-9)
-        else:
-            v = np.where(d < 0, -slope * d, -0.01 * slope * d)
-        return v
-
     xtol = 1e-6
-    # a bracket pointing either way: the downward one sees f mirrored (x → 1 − x)
-    bad, good = (0.0, 1.0) if upward else (1.0, 0.0)
-    g = f if upward else (lambda x: f(1.0 - np.asarray(x, float)))
+    bad, good, g = _crossing(x0, shape, slope, upward)
     r = _refine(g, bad, good, float(g([bad])[0]), float(g([good])[0]), xtol, levels)
     x = r if upward else 1.0 - r
     assert g([r])[0] <= 0.0
@@ -273,24 +286,7 @@ def test_comparison_refine_against_its_numpy_form_point_for_point(x0, shape, upw
     and without a known violating point beyond the bad end and the extra looks near it."""
     from viaopt.planning.controller import _NEAR_KINEMATIC_CROSSING, _refine
 
-    def f(x):
-        d = np.asarray(x, float) - x0
-        if shape == "linear":
-            v = -slope * d
-        elif shape == "tangent":
-            v = -slope * d * np.abs(d)
-        elif shape == "plateau":
-            v = np.where(d < 0, -slope * d, -1e-9)
-        elif shape == "kink":
-            v = np.where(d < 0, -slope * d, -0.01 * slope * d)
-        elif shape == "steps":  # equal values on runs: duplicate violations
-            v = -slope * np.round(d * 50.0) / 50.0 - 1e-12
-        else:
-            v = np.where(np.abs(d - 0.01) < 0.003, np.nan, -slope * d)
-        return v
-
-    bad, good = (0.0, 1.0) if upward else (1.0, 0.0)
-    g = f if upward else (lambda x: f(1.0 - np.asarray(x, float)))
+    bad, good, g = _crossing(x0, shape, slope, upward)
     f_bad, f_good = float(g([bad])[0]), float(g([good])[0])
     assume(f_bad > 0.0 >= f_good)  # a bracket (a step function may be flat at the bad end)
     beyond = ((-0.01, float(g([-0.01])[0])) if upward else (1.01, float(g([1.01])[0]))) if with_beyond else None
