@@ -588,12 +588,12 @@ def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: 
         estimates = _crossing_estimates(bad, f_bad, side)
         if f_bad > 0.0 >= f_good and math.isfinite(f_bad) and math.isfinite(f_good):  # false position
             estimates.append(bad + w * (f_bad / (f_bad - f_good)))
-        inside = [r for r in estimates if 0.0 < (r - bad) / w < 1.0]
+        inside = [r for r in estimates if _inside(r, bad, w)]
         if inside or estimates:
             r = inside[0] if inside else estimates[-1]
             d = max(0.45 * xtol, abs(w) / (n * 4096.0)) * math.copysign(1.0, w)  # 2 d below xtol: no pass for a last
             # sliver
-            xs += [x for x in (r + d * o for o in _PROBE_OFFSETS_LIST) if 0.0 < (x - bad) / w < 1.0]
+            xs += [x for x in (r + d * o for o in _PROBE_OFFSETS) if _inside(x, bad, w)]
         fx = np.asarray(values(np.array(xs)), dtype=float).tolist()
         order = sorted(range(len(xs)), key=lambda i: (xs[i] - bad) / w)  # stable, as argsort(kind="stable")
         pos = [bad] + [xs[i] for i in order] + [good]
@@ -617,8 +617,7 @@ def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: 
 _NEAR_KINEMATIC_CROSSING = (1.0 / 256.0, 1.0 / 64.0, 1.0 / 32.0)
 
 #: Probe offsets around the estimated crossing, in units of d (:func:`_refine`).
-_PROBE_OFFSETS = np.array([-1024.0, -32.0, -1.0, 1.0, 32.0, 1024.0])
-_PROBE_OFFSETS_LIST = _PROBE_OFFSETS.tolist()
+_PROBE_OFFSETS = (-1024.0, -32.0, -1.0, 1.0, 32.0, 1024.0)
 
 
 def _crossing_estimates(x0: float, f0: float, side: list) -> list:
@@ -649,10 +648,9 @@ def _crossing_estimates(x0: float, f0: float, side: list) -> list:
     return out
 
 
-def _inside(x, bad: float, w: float):
+def _inside(x: float, bad: float, w: float) -> bool:
     """Whether x lies strictly inside the bracket from ``bad`` over the signed width ``w``."""
-    f = (np.asarray(x) - bad) / w
-    return (f > 0.0) & (f < 1.0)
+    return 0.0 < (x - bad) / w < 1.0
 
 
 @dataclass
@@ -859,12 +857,10 @@ def _axis_arrays(robot: Robot, n: int, fc, fv) -> tuple:
     kept = robot.__dict__.setdefault("_blend_drive_arrays", {})
     out = kept.get(key)
     if out is None:
-        def arr(x):
-            return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), (n,)))
-
-        out = kept[key] = (arr(robot.gear_ratio), arr(robot.rotor_inertia), arr(fc), arr(fv),
-                           float(dyn.FRICTION_SMOOTHING_RAD_S), arr(robot.max_motor_torque),
-                           arr(robot.max_gear_torque))
+        arr = dyn.axis_array
+        out = kept[key] = (arr(robot.gear_ratio, n), arr(robot.rotor_inertia, n), arr(fc, n), arr(fv, n),
+                           float(dyn.FRICTION_SMOOTHING_RAD_S), arr(robot.max_motor_torque, n),
+                           arr(robot.max_gear_torque, n))
     return out
 
 

@@ -80,10 +80,10 @@ def rnea(robot: Robot, q, qd, qdd) -> np.ndarray:
         N = q.shape[0]
         qu, vu, au = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
         c = np.ascontiguousarray
-        k.rnea_inputs(c(q), c(qd), c(qdd), _axis(sign, n), _axis(robot.axis_offset, n), N, n, qu, vu, au)
+        k.rnea_inputs(c(q), c(qd), c(qdd), axis_array(sign, n), axis_array(robot.axis_offset, n), N, n, qu, vu, au)
         out = rnea_urdf(robot.model, qu, vu, au)
         if out.flags.c_contiguous:
-            k.scale_columns(out, _axis(sign, n), N, n)
+            k.scale_columns(out, axis_array(sign, n), N, n)
         else:
             out *= sign
         return out[0] if single else out
@@ -203,11 +203,11 @@ def motor_state_from_gear(robot: Robot, gear: np.ndarray, qd, qdd, temperature_C
         fc, fv = robot.friction(temperature_C)
         omega, x = np.empty((N, n)), np.empty((N, n))
         c = np.ascontiguousarray
-        k.motor_speed(c(qd), _axis(u, n), N, n, float(smoothing), omega, x)
+        k.motor_speed(c(qd), axis_array(u, n), N, n, float(smoothing), omega, x)
         np.tanh(x, out=x)
         fr, tau = np.empty((N, n)), np.empty((N, n))
-        k.motor_torque(c(gear, dtype=float), c(qdd), omega, x, _axis(u, n), _axis(robot.rotor_inertia, n),
-                       _axis(fc, n), _axis(fv, n), N, n, fr, tau)
+        k.motor_torque(c(gear, dtype=float), c(qdd), omega, x, axis_array(u, n), axis_array(robot.rotor_inertia, n),
+                       axis_array(fc, n), axis_array(fv, n), N, n, fr, tau)
         return MotorState(tau=tau, omega=omega, gear=gear, friction=fr)
     omega = u * qd
     fr = friction_torque(robot, omega, temperature_C, smoothing)
@@ -215,7 +215,7 @@ def motor_state_from_gear(robot: Robot, gear: np.ndarray, qd, qdd, temperature_C
     return MotorState(tau=tau, omega=omega, gear=gear, friction=fr)
 
 
-def _axis(x, n: int) -> np.ndarray:
+def axis_array(x, n: int) -> np.ndarray:
     """x as a contiguous float (n,) array (a no-op for the robot's own per-axis arrays)."""
     x = np.asarray(x, dtype=float)
     return x if x.shape == (n,) and x.flags.c_contiguous else np.ascontiguousarray(np.broadcast_to(x, (n,)))
@@ -232,8 +232,8 @@ def bus_power_and_peak(robot: Robot, tau: np.ndarray, omega: np.ndarray, gear: n
         N, n = tau.shape
         c = np.ascontiguousarray
         p = np.empty(N)
-        peak = k.bus_power(c(tau), c(omega), c(gear), _axis(robot.max_motor_torque, n),
-                           _axis(robot.max_gear_torque, n), N, n, p)
+        peak = k.bus_power(c(tau), c(omega), c(gear), axis_array(robot.max_motor_torque, n),
+                           axis_array(robot.max_gear_torque, n), N, n, p)
         return p, float(peak)
     return np.sum(tau * omega, axis=1), max_torque_ratio(robot, tau, gear)
 
