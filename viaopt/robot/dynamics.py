@@ -81,11 +81,8 @@ def rnea(robot: Robot, q, qd, qdd) -> np.ndarray:
         qu, vu, au = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
         c = np.ascontiguousarray
         k.rnea_inputs(c(q), c(qd), c(qdd), axis_array(sign, n), axis_array(robot.axis_offset, n), N, n, qu, vu, au)
-        out = rnea_urdf(robot.model, qu, vu, au)
-        if out.flags.c_contiguous:
-            k.scale_columns(out, axis_array(sign, n), N, n)
-        else:
-            out *= sign
+        out = rnea_urdf(robot.model, qu, vu, au)  # (N, n) C-ordered (the transpose of a Fortran block)
+        k.scale_columns(out, axis_array(sign, n), N, n)
         return out[0] if single else out
     out = rnea_urdf(robot.model, robot.to_urdf(q), qd * sign, qdd * sign)
     out *= sign
