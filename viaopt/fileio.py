@@ -90,6 +90,45 @@ def write_all_or_none(files) -> list[Path]:
     return [p for p, _ in items]
 
 
+#: the first bytes of a gzip stream (RFC 1952); such a file is decompressed whatever its name
+GZIP_MAGIC = b"\x1f\x8b"
+#: what a measurement file must be, for the error of one that is not
+TEXT_EXPECTED = "a text CSV with a header row (UR RTDE log, power or trace CSV; plain or gzip-compressed)"
+
+
+def read_text_file(path: str | Path, newline: bool = True) -> str:
+    """The text of a measurement file, gzip-compressed or not (told by its first bytes, not its name).
+
+    Decoded as UTF-8 (an undecodable byte in an otherwise textual file becomes U+FFFD, as before);
+    with ``newline`` CRLF and CR line ends become LF.  A file that is not text (NUL bytes, or more
+    than 1 % undecodable bytes in its first 64 KiB: a spreadsheet, an archive, a truncated gzip)
+    raises :class:`~viaopt.errors.InputError` naming the file and what was expected, never quoting
+    its bytes.
+    """
+    import gzip
+    import zlib
+
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as e:
+        raise InputError(f"{p}: cannot read: {e.strerror}") from None
+    packed = data[:2] == GZIP_MAGIC
+    if packed:
+        try:
+            data = gzip.decompress(data)
+        except (OSError, EOFError, zlib.error) as e:
+            raise InputError(f"{p}: a gzip file that does not decompress ({type(e).__name__}); expected "
+                             f"{TEXT_EXPECTED}") from None
+    head = data[:65536]
+    undecodable = head.decode("utf-8", errors="replace").count("\ufffd")
+    if b"\0" in head or undecodable > 0.01 * max(len(head), 1):
+        raise InputError(f"{p}: {'a gzip file whose content is binary' if packed else 'a binary file'}, not "
+                         f"{TEXT_EXPECTED}")
+    text = data.decode("utf-8", errors="replace")
+    return text.replace("\r\n", "\n").replace("\r", "\n") if newline else text
+
+
 class CsvTable:
     """A CSV file with a header row: typed column access with ``file:line`` errors.
 
@@ -136,15 +175,10 @@ class CsvTable:
 
 
 def read_csv_table(path: str | Path) -> CsvTable:
-    """Read a CSV with a header row (never modifies it); errors name the file."""
-
-
+    """Read a CSV with a header row (never modifies it; gzip-compressed read directly); errors name
+    the file, and a binary file is refused without quoting its bytes (:func:`read_text_file`)."""
     p = Path(path)
-    try:
-        with p.open(newline="", encoding="utf-8", errors="replace") as f:
-            rows = list(csv.reader(f))
-    except OSError as e:
-        raise InputError(f"{p}: cannot read: {e.strerror}") from None
+    rows = list(csv.reader(io.StringIO(read_text_file(p, newline=False), newline="")))
     if not rows:
         raise InputError(f"{p}: empty file (a header row is needed)")
     header = [h.strip() for h in rows[0]]
@@ -191,11 +225,7 @@ class RtdeLog:
 
 
 def _log_text(path: Path) -> str:
-    try:
-        data = path.read_bytes()
-    except OSError as e:
-        raise InputError(f"{path}: cannot read: {e.strerror}") from None
-    return data.decode("utf-8", errors="replace").replace("\r\n", "\n").replace("\r", "\n")
+    return read_text_file(path)
 
 
 def is_rtde(path: str | Path) -> bool:
