@@ -4,13 +4,28 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench calibrate clean system-deps
+.PHONY: demo test bench calibrate clean system-deps lock
 
-$(STAMP): pyproject.toml setup.py viaopt/_kernels.c
+LOCK := requirements.lock
+
+# The exact versions (with their hashes) that `make demo`, `make test` and CI install: a fresh clone
+# gets the same SciPy, NumPy and OpenBLAS as every other, whatever the index serves that day.
+# pyproject.toml keeps compatible ranges for an install into an environment of your own.
+$(STAMP): pyproject.toml setup.py viaopt/_kernels.c $(LOCK)
 	$(PY) -m venv $(VENV)
-	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e ".[test,batch]"
+	$(BIN)/pip install -q --require-hashes --no-deps -r $(LOCK)
+	$(BIN)/pip install -q --no-deps --no-build-isolation -e .
+	$(BIN)/pip check
 	touch $(STAMP)
+
+# Refresh the lock from pyproject.toml's ranges (newest versions the index serves), then run
+# `make test` and commit requirements.lock with the figures that changed.
+lock:
+	$(PY) -m venv build/lockenv
+	build/lockenv/bin/pip install -q pip-tools
+	build/lockenv/bin/pip-compile -q --generate-hashes --allow-unsafe --all-build-deps --extra test \
+		--extra batch --strip-extras --no-emit-index-url --no-emit-find-links --upgrade \
+		-o $(LOCK) pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/viaopt robots
