@@ -36,7 +36,10 @@
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <float.h>
 #include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
 #include <string.h>
 
 #define PROF_LEN 50
@@ -106,8 +109,17 @@ static void superpose_one(const chain_t *c, double t, double u, double *q, doubl
 
 /* ---------------------------------------------------------------- argument plumbing */
 
+/* Every argument is checked here before it is read: a buffer's item type (its struct format code, not
+   only its item size), C-contiguity, alignment and item count; every count is >= 0 and every product of
+   counts is taken by sizes() below, which refuses one that overflows, before any allocation.  What a
+   kernel cannot take raises TypeError (a wrong type or dtype) or ValueError (a wrong size, layout or
+   value), never reads or writes outside a buffer. */
+
+/* The most buffers one call borrows is 15 (blend_peaks, line_table); borrow() refuses a 25th. */
+#define NBUF 24
+
 typedef struct {
-    Py_buffer b[16];
+    Py_buffer b[NBUF];
     int k;
 } bufs_t;
 
@@ -117,20 +129,108 @@ static void release_all(bufs_t *bs)
     bs->k = 0;
 }
 
-/* Borrow a C-contiguous buffer of `count` items of `itemsize` bytes (count < 0: any count). */
-static void *borrow(bufs_t *bs, PyObject *obj, int writable, Py_ssize_t itemsize, Py_ssize_t count,
-                    const char *what)
+/* The item types a kernel takes: float64; int64 indices (struct codes q, l or n of 8 bytes); bool or
+   byte flags (?, B or b). */
+enum { DOUBLE, INDEX, FLAGS };
+static const char *const kind_name[] = {"float64", "int64", "bool or uint8"};
+#define ANY_COUNT (-1)
+
+#if PY_LITTLE_ENDIAN
+#define NATIVE_ORDER '<'
+#else
+#define NATIVE_ORDER '>'
+#endif
+
+static int format_is(const Py_buffer *b, int kind)
 {
-    Py_buffer *b = &bs->b[bs->k];
-    int flags = PyBUF_C_CONTIGUOUS | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(obj, b, flags) < 0) return NULL;
-    bs->k++;
-    if (b->itemsize != itemsize || (count >= 0 && b->len != count * itemsize) || b->len % itemsize) {
-        PyErr_Format(PyExc_ValueError, "_kernels: %s has %zd bytes of item size %zd, expected %zd items of %zd",
-                     what, b->len, b->itemsize, count, itemsize);
+    const char *f = b->format ? b->format : "B"; /* NULL: unsigned bytes (the buffer protocol's rule) */
+    if (*f == '@' || *f == '=' || *f == NATIVE_ORDER) f++;
+    if (f[0] == '\0' || f[1] != '\0') return 0;
+    switch (kind) {
+    case DOUBLE: return f[0] == 'd' && b->itemsize == 8;
+    case INDEX: return (f[0] == 'q' || f[0] == 'l' || f[0] == 'n') && b->itemsize == 8;
+    default: return (f[0] == '?' || f[0] == 'B' || f[0] == 'b') && b->itemsize == 1;
+    }
+}
+
+static double empty_buffer[1]; /* what a buffer of no items with no memory hands out (never read) */
+
+/* Borrow obj's memory: C-contiguous, aligned items of the given kind, `count` of them (ANY_COUNT: any
+   number; the caller reads it from the last slot); writable where asked. NULL with TypeError or ValueError
+   where it is not that. */
+static void *borrow(bufs_t *bs, PyObject *obj, int writable, int kind, Py_ssize_t count, const char *what)
+{
+    if (bs->k >= NBUF) {
+        PyErr_Format(PyExc_RuntimeError, "_kernels: more than %d buffers in one call (at %s)", NBUF, what);
         return NULL;
     }
-    return b->buf;
+    Py_buffer *b = &bs->b[bs->k];
+    if (PyObject_GetBuffer(obj, b, PyBUF_RECORDS_RO | (writable ? PyBUF_WRITABLE : 0)) < 0) {
+        if (PyErr_ExceptionMatches(PyExc_TypeError)) {
+            PyErr_Clear();
+            PyErr_Format(PyExc_TypeError, "_kernels: %s must be a %s array, not %.100s", what, kind_name[kind],
+                         Py_TYPE(obj)->tp_name);
+        } else if (PyErr_ExceptionMatches(PyExc_BufferError) || PyErr_ExceptionMatches(PyExc_ValueError)) {
+            PyObject *type, *value, *tb; /* (a read-only array asked for writing, a dtype with no buffer) */
+            PyErr_Fetch(&type, &value, &tb);
+            PyErr_Format(PyExc_ValueError, "_kernels: %s: no %sbuffer from the %.100s (%S)", what,
+                         writable ? "writable " : "", Py_TYPE(obj)->tp_name, value ? value : Py_None);
+            Py_XDECREF(type);
+            Py_XDECREF(value);
+            Py_XDECREF(tb);
+        }
+        return NULL;
+    }
+    bs->k++;
+    if (!format_is(b, kind)) {
+        PyErr_Format(PyExc_TypeError, "_kernels: %s must be %s, not items of format '%.20s' and size %zd", what,
+                     kind_name[kind], b->format ? b->format : "B", b->itemsize);
+        return NULL;
+    }
+    if (!PyBuffer_IsContiguous(b, 'C')) {
+        PyErr_Format(PyExc_ValueError, "_kernels: %s must be C-contiguous", what);
+        return NULL;
+    }
+    if ((uintptr_t)b->buf % (uintptr_t)b->itemsize != 0) {
+        PyErr_Format(PyExc_ValueError, "_kernels: %s is not aligned to its items", what);
+        return NULL;
+    }
+    const Py_ssize_t items = b->len / b->itemsize;
+    if (count != ANY_COUNT && items != count) {
+        PyErr_Format(PyExc_ValueError, "_kernels: %s has %zd items, expected %zd", what, items, count);
+        return NULL;
+    }
+    return b->buf ? b->buf : (void *)empty_buffer;
+}
+
+/* The number of items in the last borrowed buffer. */
+static inline Py_ssize_t last_count(const bufs_t *bs) { return bs->b[bs->k - 1].len / bs->b[bs->k - 1].itemsize; }
+
+/* *out = the product of k counts, each >= 0; -1 with ValueError where one is negative or the product
+   overflows Py_ssize_t (no count is ever taken modulo 2^64). */
+static int sizes(Py_ssize_t *out, const char *where, int k, ...)
+{
+    va_list ap;
+    va_start(ap, k);
+    Py_ssize_t p = 1;
+    int bad = 0, negative = 0;
+    for (int i = 0; i < k; i++) {
+        const Py_ssize_t x = va_arg(ap, Py_ssize_t);
+        if (x < 0) negative = 1;
+        else if (!bad && x != 0 && p > PY_SSIZE_T_MAX / x) bad = 1;
+        else if (!bad) p *= x;
+    }
+    va_end(ap);
+    if (negative) {
+        PyErr_Format(PyExc_ValueError, "_kernels.%s: a negative count", where);
+        return -1;
+    }
+    if (bad) {
+        PyErr_Format(PyExc_ValueError, "_kernels.%s: the sizes' product overflows", where);
+        return -1;
+    }
+    *out = p;
+    return 0;
 }
 
 static int chain_from(bufs_t *bs, chain_t *c, PyObject *bank, PyObject *t0, PyObject *dq, PyObject *pidx,
@@ -138,18 +238,24 @@ static int chain_from(bufs_t *bs, chain_t *c, PyObject *bank, PyObject *t0, PyOb
 {
     c->S = S;
     c->n = n;
+    Py_ssize_t Sn;
     if (S < 1 || n < 1) {
         PyErr_SetString(PyExc_ValueError, "_kernels: a chain needs at least one segment and one axis");
         return -1;
     }
-    if (!(c->bank = borrow(bs, bank, 0, 8, -1, "bank"))) return -1;
-    Py_ssize_t P = bs->b[bs->k - 1].len / (8 * PROF_LEN);
-    if (!(c->t0 = borrow(bs, t0, 0, 8, S, "t0"))) return -1;
-    if (!(c->dq = borrow(bs, dq, 0, 8, S * n, "dq"))) return -1;
-    if (!(c->pidx = borrow(bs, pidx, 0, 8, S * n, "pidx"))) return -1;
-    if (!(c->q0 = borrow(bs, q0, 0, 8, n, "q0"))) return -1;
-    for (Py_ssize_t k = 0; k < S * n; k++) {
-        if (c->pidx[k] >= P) {
+    if (sizes(&Sn, "chain", 2, S, n) < 0) return -1;
+    if (!(c->bank = borrow(bs, bank, 0, DOUBLE, ANY_COUNT, "bank"))) return -1;
+    if (last_count(bs) % PROF_LEN) {
+        PyErr_SetString(PyExc_ValueError, "_kernels: bank must hold whole profile records (50 doubles each)");
+        return -1;
+    }
+    const Py_ssize_t P = last_count(bs) / PROF_LEN;
+    if (!(c->t0 = borrow(bs, t0, 0, DOUBLE, S, "t0"))) return -1;
+    if (!(c->dq = borrow(bs, dq, 0, DOUBLE, Sn, "dq"))) return -1;
+    if (!(c->pidx = borrow(bs, pidx, 0, INDEX, Sn, "pidx"))) return -1;
+    if (!(c->q0 = borrow(bs, q0, 0, DOUBLE, n, "q0"))) return -1;
+    for (Py_ssize_t k = 0; k < Sn; k++) {
+        if (c->pidx[k] >= P || c->pidx[k] < -1) {
             PyErr_SetString(PyExc_ValueError, "_kernels: profile index out of the bank");
             return -1;
         }
@@ -165,18 +271,17 @@ static PyObject *superpose(PyObject *self, PyObject *args)
     Py_ssize_t S, n, N;
     if (!PyArg_ParseTuple(args, "OOOOOnnnOOOOO", &bank, &t0, &dq, &pidx, &q0, &S, &n, &N, &t, &u, &q, &qd, &qdd))
         return NULL;
-    bufs_t bs = {.k = 0};
+    bufs_t bs;
+    bs.k = 0;
     chain_t c;
     const double *tt, *uu;
-    if (N < 0) {
-        PyErr_SetString(PyExc_ValueError, "_kernels.superpose: negative sample count");
-        return NULL;
-    }
+    Py_ssize_t Nn;
+    if (sizes(&Nn, "superpose", 2, N, n) < 0) return NULL;
     double *qq = NULL, *vv, *aa;
     if (chain_from(&bs, &c, bank, t0, dq, pidx, q0, S, n) < 0) goto fail;
-    if (!(tt = borrow(&bs, t, 0, 8, N, "t")) || !(uu = borrow(&bs, u, 0, 8, N, "u"))) goto fail;
-    if (q != Py_None && !(qq = borrow(&bs, q, 1, 8, N * n, "q"))) goto fail;
-    if (!(vv = borrow(&bs, qd, 1, 8, N * n, "qd")) || !(aa = borrow(&bs, qdd, 1, 8, N * n, "qdd"))) goto fail;
+    if (!(tt = borrow(&bs, t, 0, DOUBLE, N, "t")) || !(uu = borrow(&bs, u, 0, DOUBLE, N, "u"))) goto fail;
+    if (q != Py_None && !(qq = borrow(&bs, q, 1, DOUBLE, Nn, "q"))) goto fail;
+    if (!(vv = borrow(&bs, qd, 1, DOUBLE, Nn, "qd")) || !(aa = borrow(&bs, qdd, 1, DOUBLE, Nn, "qdd"))) goto fail;
     for (Py_ssize_t k = 0; k < N; k++)
         superpose_one(&c, tt[k], uu[k], qq ? qq + k * n : NULL, vv + k * n, aa + k * n);
     release_all(&bs);
@@ -188,11 +293,14 @@ fail:
 
 /* ---------------------------------------------------------------- blend_kinematic */
 
-static int cmp_double(const void *a, const void *b)
+/* a < b < NaN: a total order (NaN last, as np.sort), which qsort needs of its comparator */
+static inline int order_double(double x, double y)
 {
-    double x = *(const double *)a, y = *(const double *)b;
+    if (isnan(x) || isnan(y)) return isnan(x) - isnan(y);
     return (x > y) - (x < y);
 }
+
+static int cmp_double(const void *a, const void *b) { return order_double(*(const double *)a, *(const double *)b); }
 
 /* NaN-propagating maximum, as np.maximum / ndarray.max */
 static inline double nmax(double m, double x) { return (x > m || isnan(x)) && !isnan(m) ? x : m; }
@@ -205,25 +313,27 @@ static PyObject *blend_kinematic(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "OOOOOnnOOOdOOdO", &bank, &t0, &dq, &pidx, &q0, &S, &n, &ev, &ev_next, &starts,
                           &t_hi, &vlim, &alim, &margin, &out))
         return NULL;
-    bufs_t bs = {.k = 0};
+    bufs_t bs;
+    bs.k = 0;
     chain_t c;
     const double *E, *F, *U, *VL, *AL = NULL;
     double *O, *T = NULL, *qd = NULL, *qdd = NULL;
-    Py_ssize_t nE, nF, J;
+    Py_ssize_t nE, nF, J, K, Kn8;
     if (chain_from(&bs, &c, bank, t0, dq, pidx, q0, S, n) < 0) goto fail;
-    if (!(E = borrow(&bs, ev, 0, 8, -1, "ev"))) goto fail;
-    nE = bs.b[bs.k - 1].len / 8;
-    if (!(F = borrow(&bs, ev_next, 0, 8, -1, "ev_next"))) goto fail;
-    nF = bs.b[bs.k - 1].len / 8;
-    if (!(U = borrow(&bs, starts, 0, 8, -1, "starts"))) goto fail;
-    J = bs.b[bs.k - 1].len / 8;
-    if (!(VL = borrow(&bs, vlim, 0, 8, n, "vlim"))) goto fail;
-    if (alim != Py_None && !(AL = borrow(&bs, alim, 0, 8, n, "alim"))) goto fail;
-    if (!(O = borrow(&bs, out, 1, 8, J, "out"))) goto fail;
-    const Py_ssize_t K = nE + nF + 2;
+    if (!(E = borrow(&bs, ev, 0, DOUBLE, ANY_COUNT, "ev"))) goto fail;
+    nE = last_count(&bs);
+    if (!(F = borrow(&bs, ev_next, 0, DOUBLE, ANY_COUNT, "ev_next"))) goto fail;
+    nF = last_count(&bs);
+    if (!(U = borrow(&bs, starts, 0, DOUBLE, ANY_COUNT, "starts"))) goto fail;
+    J = last_count(&bs);
+    if (!(VL = borrow(&bs, vlim, 0, DOUBLE, n, "vlim"))) goto fail;
+    if (alim != Py_None && !(AL = borrow(&bs, alim, 0, DOUBLE, n, "alim"))) goto fail;
+    if (!(O = borrow(&bs, out, 1, DOUBLE, J, "out"))) goto fail;
+    K = nE + nF + 2; /* (each below 2^60: counts of 8-byte items) */
+    if (sizes(&Kn8, "blend_kinematic", 3, K, n, (Py_ssize_t)sizeof(double)) < 0) goto fail;
     T = malloc(sizeof(double) * K);
-    qd = malloc(sizeof(double) * K * n);
-    qdd = malloc(sizeof(double) * K * n);
+    qd = malloc(Kn8);
+    qdd = malloc(Kn8);
     if (!T || !qd || !qdd) {
         PyErr_NoMemory();
         goto fail;
@@ -284,7 +394,8 @@ static int cmp_smp(const void *a, const void *b)
 {
     const smp_t *x = a, *y = b;
     if (x->g != y->g) return (x->g > y->g) - (x->g < y->g);
-    if (x->t != y->t) return (x->t > y->t) - (x->t < y->t);
+    const int o = order_double(x->t, y->t);
+    if (o) return o;
     return (x->rank > y->rank) - (x->rank < y->rank);
 }
 
@@ -308,6 +419,9 @@ static int push(smpvec_t *s, double t, Py_ssize_t g, Py_ssize_t rank, char corne
 
 static inline int opposite(double a, double b) { return (a > 0.0 && b < 0.0) || (a < 0.0 && b > 0.0); }
 
+/* blend_samples' bound on a call's grid samples (a blend window of 10 s at 1 us spacing is 1e7) */
+#define BLEND_MAX_GRID (1 << 24)
+
 static const double FLIP_OFFSETS_S[7] = {0.0, 5e-4, 1e-3, 2e-3, 3e-3, 5e-3, 8e-3};
 
 static PyObject *blend_samples(PyObject *self, PyObject *args)
@@ -318,7 +432,8 @@ static PyObject *blend_samples(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "OOOOOnnOOOOdd", &bank, &t0, &dq, &pidx, &q0, &S, &n, &ev, &ev_next, &starts,
                           &sampled_obj, &t_hi, &spacing))
         return NULL;
-    bufs_t bs = {.k = 0};
+    bufs_t bs;
+    bs.k = 0;
     chain_t c;
     const double *E, *F, *U;
     const unsigned char *live;
@@ -326,31 +441,47 @@ static PyObject *blend_samples(PyObject *self, PyObject *args)
     smpvec_t base = {0}, extra = {0};
     double *kq = NULL, *kv = NULL, *ka = NULL;
     PyObject *result = NULL;
+    Py_ssize_t JN, JE, JF, NN8;
     if (chain_from(&bs, &c, bank, t0, dq, pidx, q0, S, n) < 0) goto done;
-    if (!(E = borrow(&bs, ev, 0, 8, -1, "ev"))) goto done;
-    nE = bs.b[bs.k - 1].len / 8;
-    if (!(F = borrow(&bs, ev_next, 0, 8, -1, "ev_next"))) goto done;
-    nF = bs.b[bs.k - 1].len / 8;
-    if (!(U = borrow(&bs, starts, 0, 8, -1, "starts"))) goto done;
-    J = bs.b[bs.k - 1].len / 8;
-    if (!(live = borrow(&bs, sampled_obj, 0, 1, J, "sampled"))) goto done;
+    if (!(E = borrow(&bs, ev, 0, DOUBLE, ANY_COUNT, "ev"))) goto done;
+    nE = last_count(&bs);
+    if (!(F = borrow(&bs, ev_next, 0, DOUBLE, ANY_COUNT, "ev_next"))) goto done;
+    nF = last_count(&bs);
+    if (!(U = borrow(&bs, starts, 0, DOUBLE, ANY_COUNT, "starts"))) goto done;
+    J = last_count(&bs);
+    if (!(live = borrow(&bs, sampled_obj, 0, FLAGS, J, "sampled"))) goto done;
     if (!(spacing > 0.0)) {
         PyErr_SetString(PyExc_ValueError, "_kernels.blend_samples: spacing must be > 0");
         goto done;
     }
     /* the base samples, ranked in the NumPy path's concatenation order: the starts, the grid, the
-       earlier segments' boundaries, the next segment's boundaries (each start-major) */
+       earlier segments' boundaries, the next segment's boundaries (each start-major); each start's grid
+       count floor(...) + 1 (none where it is below 1), their sum at most BLEND_MAX_GRID */
     Py_ssize_t n_max = 0;
+    double total = 0.0;
     for (Py_ssize_t j = 0; j < J; j++) {
         if (!live[j]) continue;
-        Py_ssize_t ng = (Py_ssize_t)floor((t_hi - U[j]) / spacing * (1.0 - 1e-12)) + 1;
-        if (ng > n_max) n_max = ng;
+        const double ng = floor((t_hi - U[j]) / spacing * (1.0 - 1e-12)) + 1.0;
+        if (!(ng <= (double)BLEND_MAX_GRID) || !((total += ng > 0.0 ? ng : 0.0) <= (double)BLEND_MAX_GRID)) {
+            PyErr_Format(PyExc_ValueError, "_kernels.blend_samples: more than %d grid samples (or a NaN start)",
+                         BLEND_MAX_GRID);
+            goto done;
+        }
+        if (ng > (double)n_max) n_max = (Py_ssize_t)ng;
     }
-    const Py_ssize_t R1 = J, R2 = R1 + J * n_max, R3 = R2 + J * nE;
+    if (sizes(&JN, "blend_samples", 2, J, n_max) < 0 || sizes(&JE, "blend_samples", 2, J, nE) < 0 ||
+        sizes(&JF, "blend_samples", 2, J, nF) < 0)
+        goto done;
+    if (JN > PY_SSIZE_T_MAX / 4 - J || JE > PY_SSIZE_T_MAX / 4 || JF > PY_SSIZE_T_MAX / 4) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.blend_samples: the samples' ranks overflow");
+        goto done;
+    }
+    const Py_ssize_t R1 = J, R2 = R1 + JN, R3 = R2 + JE;
     for (Py_ssize_t j = 0; j < J; j++) {
         if (!live[j]) continue;
         const double u = U[j];
-        Py_ssize_t ng = (Py_ssize_t)floor((t_hi - u) / spacing * (1.0 - 1e-12)) + 1;
+        const double ngd = floor((t_hi - u) / spacing * (1.0 - 1e-12)) + 1.0;
+        const Py_ssize_t ng = ngd > 0.0 ? (Py_ssize_t)ngd : 0;
         int err = push(&base, u, j, j, 1);
         for (Py_ssize_t k = 0; k < ng && !err; k++) err = push(&base, t_hi - spacing * (double)k, j, R1 + j * n_max + k, 0);
         for (Py_ssize_t e = 0; e < nE && !err; e++)
@@ -366,9 +497,10 @@ static PyObject *blend_samples(PyObject *self, PyObject *args)
     }
     qsort(base.v, base.size, sizeof(smp_t), cmp_smp);
     const Py_ssize_t N0 = base.size;
-    kq = malloc(sizeof(double) * (N0 ? N0 : 1) * n);
-    kv = malloc(sizeof(double) * (N0 ? N0 : 1) * n);
-    ka = malloc(sizeof(double) * (N0 ? N0 : 1) * n);
+    if (sizes(&NN8, "blend_samples", 3, N0 ? N0 : 1, n, (Py_ssize_t)sizeof(double)) < 0) goto done;
+    kq = malloc(NN8);
+    kv = malloc(NN8);
+    ka = malloc(NN8);
     if (!kq || !kv || !ka) {
         PyErr_NoMemory();
         goto done;
@@ -377,7 +509,7 @@ static PyObject *blend_samples(PyObject *self, PyObject *args)
         superpose_one(&c, base.v[k].t, U[base.v[k].g], kq + k * n, kv + k * n, ka + k * n);
     /* extra samples: the acceleration zeros (velocity peaks), then the Coulomb flips after a velocity
        reversal, each in (sample, axis) order; ranked after every base sample */
-    Py_ssize_t rank = R3 + J * nF; /* past every base rank */
+    Py_ssize_t rank = R3 + JF; /* past every base rank */
     for (int pass = 0; pass < 2; pass++) {
         const double *y = pass == 0 ? ka : kv;
         for (Py_ssize_t k = 0; k + 1 < N0; k++) {
@@ -403,9 +535,10 @@ static PyObject *blend_samples(PyObject *self, PyObject *args)
     const Py_ssize_t N1 = extra.size;
     qsort(extra.v, N1, sizeof(smp_t), cmp_smp);
     const Py_ssize_t N = N0 + N1;
+    if (sizes(&NN8, "blend_samples", 3, N, n, (Py_ssize_t)8) < 0) goto done;
     PyObject *bt = PyByteArray_FromStringAndSize(NULL, 8 * N), *bg = PyByteArray_FromStringAndSize(NULL, 8 * N),
-             *bc = PyByteArray_FromStringAndSize(NULL, N), *bq = PyByteArray_FromStringAndSize(NULL, 8 * N * n),
-             *bv = PyByteArray_FromStringAndSize(NULL, 8 * N * n), *ba = PyByteArray_FromStringAndSize(NULL, 8 * N * n),
+             *bc = PyByteArray_FromStringAndSize(NULL, N), *bq = PyByteArray_FromStringAndSize(NULL, NN8),
+             *bv = PyByteArray_FromStringAndSize(NULL, NN8), *ba = PyByteArray_FromStringAndSize(NULL, NN8),
              *bf = PyByteArray_FromStringAndSize(NULL, 8 * J), *bs_ = PyByteArray_FromStringAndSize(NULL, 8 * J);
     if (!bt || !bg || !bc || !bq || !bv || !ba || !bf || !bs_) {
         Py_XDECREF(bt); Py_XDECREF(bg); Py_XDECREF(bc); Py_XDECREF(bq);
@@ -467,23 +600,26 @@ static PyObject *blend_peaks(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "nnnOOOOOOOOOOOOdOOdO", &N, &n, &J, &gear_o, &qd_o, &qdd_o, &t_o, &corner_o, &first_o,
                           &stop_o, &kin_o, &u_o, &jm_o, &fc_o, &fv_o, &smoothing, &tmax_o, &gmax_o, &target, &out_o))
         return NULL;
+    Py_ssize_t Nn;
     if (N < 0 || n < 1 || J < 0) {
         PyErr_SetString(PyExc_ValueError, "_kernels.blend_peaks: bad sizes");
         return NULL;
     }
-    bufs_t bs = {.k = 0};
+    if (sizes(&Nn, "blend_peaks", 2, N, n) < 0) return NULL;
+    bufs_t bs;
+    bs.k = 0;
     const double *gear, *qd, *qdd, *t, *kin, *u, *jm, *fc, *fv, *tmax, *gmax;
     const unsigned char *corner;
     const long long *first, *stop;
     double *out, *m = NULL;
-    if (!(gear = borrow(&bs, gear_o, 0, 8, N * n, "gear")) || !(qd = borrow(&bs, qd_o, 0, 8, N * n, "qd")) ||
-        !(qdd = borrow(&bs, qdd_o, 0, 8, N * n, "qdd")) || !(t = borrow(&bs, t_o, 0, 8, N, "t")) ||
-        !(corner = borrow(&bs, corner_o, 0, 1, N, "corner")) || !(first = borrow(&bs, first_o, 0, 8, J, "first")) ||
-        !(stop = borrow(&bs, stop_o, 0, 8, J, "stop")) || !(kin = borrow(&bs, kin_o, 0, 8, J, "kinematic")) ||
-        !(u = borrow(&bs, u_o, 0, 8, n, "gear_ratio")) || !(jm = borrow(&bs, jm_o, 0, 8, n, "rotor_inertia")) ||
-        !(fc = borrow(&bs, fc_o, 0, 8, n, "coulomb")) || !(fv = borrow(&bs, fv_o, 0, 8, n, "viscous")) ||
-        !(tmax = borrow(&bs, tmax_o, 0, 8, n, "max_motor_torque")) ||
-        !(gmax = borrow(&bs, gmax_o, 0, 8, n, "max_gear_torque")) || !(out = borrow(&bs, out_o, 1, 8, J, "out")))
+    if (!(gear = borrow(&bs, gear_o, 0, DOUBLE, Nn, "gear")) || !(qd = borrow(&bs, qd_o, 0, DOUBLE, Nn, "qd")) ||
+        !(qdd = borrow(&bs, qdd_o, 0, DOUBLE, Nn, "qdd")) || !(t = borrow(&bs, t_o, 0, DOUBLE, N, "t")) ||
+        !(corner = borrow(&bs, corner_o, 0, FLAGS, N, "corner")) || !(first = borrow(&bs, first_o, 0, INDEX, J, "first")) ||
+        !(stop = borrow(&bs, stop_o, 0, INDEX, J, "stop")) || !(kin = borrow(&bs, kin_o, 0, DOUBLE, J, "kinematic")) ||
+        !(u = borrow(&bs, u_o, 0, DOUBLE, n, "gear_ratio")) || !(jm = borrow(&bs, jm_o, 0, DOUBLE, n, "rotor_inertia")) ||
+        !(fc = borrow(&bs, fc_o, 0, DOUBLE, n, "coulomb")) || !(fv = borrow(&bs, fv_o, 0, DOUBLE, n, "viscous")) ||
+        !(tmax = borrow(&bs, tmax_o, 0, DOUBLE, n, "max_motor_torque")) ||
+        !(gmax = borrow(&bs, gmax_o, 0, DOUBLE, n, "max_gear_torque")) || !(out = borrow(&bs, out_o, 1, DOUBLE, J, "out")))
         goto fail;
     for (Py_ssize_t j = 0; j < J; j++) {
         if (first[j] < 0 || first[j] > stop[j] || stop[j] > N) {
@@ -555,12 +691,15 @@ static PyObject *line_gear(PyObject *self, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "_kernels.line_gear: bad sizes");
         return NULL;
     }
-    bufs_t bs = {.k = 0};
+    Py_ssize_t Nn;
+    if (sizes(&Nn, "line_gear", 2, N, n) < 0) return NULL;
+    bufs_t bs;
+    bs.k = 0;
     const double *C, *S, *SD, *SDD;
     double *out;
-    if (!(C = borrow(&bs, C_o, 0, 8, (K - 1) * 4 * 3 * n, "C")) || !(S = borrow(&bs, s_o, 0, 8, N, "s")) ||
-        !(SD = borrow(&bs, sd_o, 0, 8, N, "sd")) || !(SDD = borrow(&bs, sdd_o, 0, 8, N, "sdd")) ||
-        !(out = borrow(&bs, out_o, 1, 8, N * n, "out"))) {
+    if (!(C = borrow(&bs, C_o, 0, DOUBLE, (K - 1) * 4 * 3 * n, "C")) || !(S = borrow(&bs, s_o, 0, DOUBLE, N, "s")) ||
+        !(SD = borrow(&bs, sd_o, 0, DOUBLE, N, "sd")) || !(SDD = borrow(&bs, sdd_o, 0, DOUBLE, N, "sdd")) ||
+        !(out = borrow(&bs, out_o, 1, DOUBLE, Nn, "out"))) {
         release_all(&bs);
         return NULL;
     }
@@ -592,9 +731,10 @@ static PyObject *time_at_position(PyObject *self, PyObject *args)
     PyObject *rec_o, *dur_o;
     double p;
     if (!PyArg_ParseTuple(args, "OOd", &rec_o, &dur_o, &p)) return NULL;
-    bufs_t bs = {.k = 0};
+    bufs_t bs;
+    bs.k = 0;
     const double *pr, *dur;
-    if (!(pr = borrow(&bs, rec_o, 0, 8, PROF_LEN, "record")) || !(dur = borrow(&bs, dur_o, 0, 8, 7, "durations"))) {
+    if (!(pr = borrow(&bs, rec_o, 0, DOUBLE, PROF_LEN, "record")) || !(dur = borrow(&bs, dur_o, 0, DOUBLE, 7, "durations"))) {
         release_all(&bs);
         return NULL;
     }
@@ -669,17 +809,21 @@ static PyObject *chain_samples(PyObject *self, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "_kernels.chain_samples: negative sample count");
         return NULL;
     }
-    bufs_t bs = {.k = 0};
+    Py_ssize_t Nn, Sn, M24;
+    if (sizes(&Nn, "chain_samples", 2, N, n) < 0 || sizes(&Sn, "chain_samples", 3, S, n, (Py_ssize_t)2) < 0)
+        return NULL;
+    bufs_t bs;
+    bs.k = 0;
     chain_t c;
     const double *Te, *tend, *send, *t;
     const unsigned char *scal;
     double *q, *qd, *qdd;
     PyObject *spans_b = NULL, *vals_b = NULL;
     if (chain_from(&bs, &c, bank, t0_o, dq_o, pidx_o, q0_o, S, n) < 0) goto fail;
-    if (!(Te = borrow(&bs, Te_o, 0, 8, S, "T")) || !(tend = borrow(&bs, tend_o, 0, 8, S, "t_end")) ||
-        !(send = borrow(&bs, send_o, 0, 8, S * n, "s_end")) || !(scal = borrow(&bs, scal_o, 0, 1, S, "scalar")) ||
-        !(t = borrow(&bs, t_o, 0, 8, N, "t")) || !(q = borrow(&bs, q_o, 1, 8, N * n, "q")) ||
-        !(qd = borrow(&bs, qd_o, 1, 8, N * n, "qd")) || !(qdd = borrow(&bs, qdd_o, 1, 8, N * n, "qdd")))
+    if (!(Te = borrow(&bs, Te_o, 0, DOUBLE, S, "T")) || !(tend = borrow(&bs, tend_o, 0, DOUBLE, S, "t_end")) ||
+        !(send = borrow(&bs, send_o, 0, DOUBLE, Sn / 2, "s_end")) || !(scal = borrow(&bs, scal_o, 0, FLAGS, S, "scalar")) ||
+        !(t = borrow(&bs, t_o, 0, DOUBLE, N, "t")) || !(q = borrow(&bs, q_o, 1, DOUBLE, Nn, "q")) ||
+        !(qd = borrow(&bs, qd_o, 1, DOUBLE, Nn, "qd")) || !(qdd = borrow(&bs, qdd_o, 1, DOUBLE, Nn, "qdd")))
         goto fail;
     for (Py_ssize_t k = 1; k < N; k++) {
         if (!(t[k] >= t[k - 1])) {
@@ -700,7 +844,8 @@ static PyObject *chain_samples(PyObject *self, PyObject *args)
         spans[2 * s + 1] = e;
         if (scal[s]) M += e - a;
     }
-    if (!(vals_b = PyByteArray_FromStringAndSize(NULL, (M > 0 ? M : 1) * 3 * 8))) goto fail;
+    if (sizes(&M24, "chain_samples", 2, M > 0 ? M : 1, (Py_ssize_t)24) < 0) goto fail;
+    if (!(vals_b = PyByteArray_FromStringAndSize(NULL, M24))) goto fail;
     double *vals = (double *)PyByteArray_AS_STRING(vals_b);
     for (Py_ssize_t k = 0; k < N; k++) {
         for (Py_ssize_t i = 0; i < n; i++) {
@@ -751,6 +896,8 @@ fail:
 
 /* ---------------------------------------------------------------- sample_grid */
 
+#define SAMPLE_GRID_MAX (1 << 28)
+
 /* SegmentTrajectory.sample_times: the raw event times sorted, made unique and kept in [0, duration]
    (SegmentTrajectory.events), then trajectory.piecewise_times on them: each piece between consecutive
    events max(1, ceil(L/dt - 1e-9)) equal intervals, sample j of a piece of c at e_i + L_i (j / c), the
@@ -761,13 +908,14 @@ static PyObject *sample_grid(PyObject *self, PyObject *args)
     PyObject *ev_o;
     double duration, dt, cap;
     if (!PyArg_ParseTuple(args, "Oddd", &ev_o, &duration, &dt, &cap)) return NULL;
-    bufs_t bs = {.k = 0};
+    bufs_t bs;
+    bs.k = 0;
     const double *raw;
-    if (!(raw = borrow(&bs, ev_o, 0, 8, -1, "events"))) {
+    if (!(raw = borrow(&bs, ev_o, 0, DOUBLE, ANY_COUNT, "events"))) {
         release_all(&bs);
         return NULL;
     }
-    const Py_ssize_t M = bs.b[0].len / 8;
+    const Py_ssize_t M = last_count(&bs);
     if (!(isfinite(dt) && dt > 0.0) || !isfinite(duration)) {
         release_all(&bs);
         Py_RETURN_NONE;
@@ -804,7 +952,9 @@ static PyObject *sample_grid(PyObject *self, PyObject *args)
         double c = ceil(L / dt - 1e-9);
         count_d += c < 1.0 ? 1.0 : c;
     }
-    if (!(total < cap - 1.0 && count_d < cap)) { /* at the cap NumPy raises its own error */
+    /* at the cap NumPy raises its own error; beyond SAMPLE_GRID_MAX (whatever the cap) NumPy decides too: the
+       count is exact in a double below it, and no allocation follows a caller's cap of 1e300 */
+    if (!(total < cap - 1.0 && count_d < cap && count_d <= (double)SAMPLE_GRID_MAX)) {
         PyMem_Free(ev);
         Py_RETURN_NONE;
     }
@@ -847,13 +997,16 @@ static PyObject *rnea_inputs(PyObject *self, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "_kernels.rnea_inputs: bad sizes");
         return NULL;
     }
-    bufs_t bs = {.k = 0};
+    Py_ssize_t Nn;
+    if (sizes(&Nn, "rnea_inputs", 2, N, n) < 0) return NULL;
+    bufs_t bs;
+    bs.k = 0;
     const double *q, *qd, *qdd, *sg, *off;
     double *qu, *vu, *au;
-    if (!(q = borrow(&bs, q_o, 0, 8, N * n, "q")) || !(qd = borrow(&bs, qd_o, 0, 8, N * n, "qd")) ||
-        !(qdd = borrow(&bs, qdd_o, 0, 8, N * n, "qdd")) || !(sg = borrow(&bs, s_o, 0, 8, n, "sign")) ||
-        !(off = borrow(&bs, off_o, 0, 8, n, "offset")) || !(qu = borrow(&bs, qu_o, 1, 8, N * n, "qu")) ||
-        !(vu = borrow(&bs, vu_o, 1, 8, N * n, "vu")) || !(au = borrow(&bs, au_o, 1, 8, N * n, "au"))) {
+    if (!(q = borrow(&bs, q_o, 0, DOUBLE, Nn, "q")) || !(qd = borrow(&bs, qd_o, 0, DOUBLE, Nn, "qd")) ||
+        !(qdd = borrow(&bs, qdd_o, 0, DOUBLE, Nn, "qdd")) || !(sg = borrow(&bs, s_o, 0, DOUBLE, n, "sign")) ||
+        !(off = borrow(&bs, off_o, 0, DOUBLE, n, "offset")) || !(qu = borrow(&bs, qu_o, 1, DOUBLE, Nn, "qu")) ||
+        !(vu = borrow(&bs, vu_o, 1, DOUBLE, Nn, "vu")) || !(au = borrow(&bs, au_o, 1, DOUBLE, Nn, "au"))) {
         release_all(&bs);
         return NULL;
     }
@@ -878,10 +1031,13 @@ static PyObject *scale_columns(PyObject *self, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "_kernels.scale_columns: bad sizes");
         return NULL;
     }
-    bufs_t bs = {.k = 0};
+    Py_ssize_t Nn;
+    if (sizes(&Nn, "scale_columns", 2, N, n) < 0) return NULL;
+    bufs_t bs;
+    bs.k = 0;
     double *x;
     const double *sg;
-    if (!(x = borrow(&bs, x_o, 1, 8, N * n, "x")) || !(sg = borrow(&bs, s_o, 0, 8, n, "sign"))) {
+    if (!(x = borrow(&bs, x_o, 1, DOUBLE, Nn, "x")) || !(sg = borrow(&bs, s_o, 0, DOUBLE, n, "sign"))) {
         release_all(&bs);
         return NULL;
     }
@@ -907,10 +1063,13 @@ static PyObject *counterbalance(PyObject *self, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "_kernels.counterbalance: bad sizes");
         return NULL;
     }
-    bufs_t bs = {.k = 0};
+    Py_ssize_t Nn;
+    if (sizes(&Nn, "counterbalance", 2, N, n) < 0) return NULL;
+    bufs_t bs;
+    bs.k = 0;
     const double *q;
     double *out;
-    if (!(q = borrow(&bs, q_o, 0, 8, N * n, "q")) || !(out = borrow(&bs, out_o, 1, 8, N * n, "out"))) {
+    if (!(q = borrow(&bs, q_o, 0, DOUBLE, Nn, "q")) || !(out = borrow(&bs, out_o, 1, DOUBLE, Nn, "out"))) {
         release_all(&bs);
         return NULL;
     }
@@ -938,11 +1097,14 @@ static PyObject *motor_speed(PyObject *self, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "_kernels.motor_speed: bad sizes");
         return NULL;
     }
-    bufs_t bs = {.k = 0};
+    Py_ssize_t Nn;
+    if (sizes(&Nn, "motor_speed", 2, N, n) < 0) return NULL;
+    bufs_t bs;
+    bs.k = 0;
     const double *qd, *u;
     double *om, *x;
-    if (!(qd = borrow(&bs, qd_o, 0, 8, N * n, "qd")) || !(u = borrow(&bs, u_o, 0, 8, n, "gear_ratio")) ||
-        !(om = borrow(&bs, om_o, 1, 8, N * n, "omega")) || !(x = borrow(&bs, x_o, 1, 8, N * n, "x"))) {
+    if (!(qd = borrow(&bs, qd_o, 0, DOUBLE, Nn, "qd")) || !(u = borrow(&bs, u_o, 0, DOUBLE, n, "gear_ratio")) ||
+        !(om = borrow(&bs, om_o, 1, DOUBLE, Nn, "omega")) || !(x = borrow(&bs, x_o, 1, DOUBLE, Nn, "x"))) {
         release_all(&bs);
         return NULL;
     }
@@ -970,14 +1132,17 @@ static PyObject *motor_torque(PyObject *self, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "_kernels.motor_torque: bad sizes");
         return NULL;
     }
-    bufs_t bs = {.k = 0};
+    Py_ssize_t Nn;
+    if (sizes(&Nn, "motor_torque", 2, N, n) < 0) return NULL;
+    bufs_t bs;
+    bs.k = 0;
     const double *gear, *qdd, *om, *sgn, *u, *jm, *fc, *fv;
     double *fr, *tau;
-    if (!(gear = borrow(&bs, gear_o, 0, 8, N * n, "gear")) || !(qdd = borrow(&bs, qdd_o, 0, 8, N * n, "qdd")) ||
-        !(om = borrow(&bs, om_o, 0, 8, N * n, "omega")) || !(sgn = borrow(&bs, sgn_o, 0, 8, N * n, "sgn")) ||
-        !(u = borrow(&bs, u_o, 0, 8, n, "gear_ratio")) || !(jm = borrow(&bs, jm_o, 0, 8, n, "rotor_inertia")) ||
-        !(fc = borrow(&bs, fc_o, 0, 8, n, "coulomb")) || !(fv = borrow(&bs, fv_o, 0, 8, n, "viscous")) ||
-        !(fr = borrow(&bs, fr_o, 1, 8, N * n, "friction")) || !(tau = borrow(&bs, tau_o, 1, 8, N * n, "tau"))) {
+    if (!(gear = borrow(&bs, gear_o, 0, DOUBLE, Nn, "gear")) || !(qdd = borrow(&bs, qdd_o, 0, DOUBLE, Nn, "qdd")) ||
+        !(om = borrow(&bs, om_o, 0, DOUBLE, Nn, "omega")) || !(sgn = borrow(&bs, sgn_o, 0, DOUBLE, Nn, "sgn")) ||
+        !(u = borrow(&bs, u_o, 0, DOUBLE, n, "gear_ratio")) || !(jm = borrow(&bs, jm_o, 0, DOUBLE, n, "rotor_inertia")) ||
+        !(fc = borrow(&bs, fc_o, 0, DOUBLE, n, "coulomb")) || !(fv = borrow(&bs, fv_o, 0, DOUBLE, n, "viscous")) ||
+        !(fr = borrow(&bs, fr_o, 1, DOUBLE, Nn, "friction")) || !(tau = borrow(&bs, tau_o, 1, DOUBLE, Nn, "tau"))) {
         release_all(&bs);
         return NULL;
     }
@@ -1009,12 +1174,15 @@ static PyObject *bus_power(PyObject *self, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "_kernels.bus_power: bad sizes (at most 7 axes)");
         return NULL;
     }
-    bufs_t bs = {.k = 0};
+    Py_ssize_t Nn;
+    if (sizes(&Nn, "bus_power", 2, N, n) < 0) return NULL;
+    bufs_t bs;
+    bs.k = 0;
     const double *tau, *om, *gear, *tmax, *gmax;
     double *p;
-    if (!(tau = borrow(&bs, tau_o, 0, 8, N * n, "tau")) || !(om = borrow(&bs, om_o, 0, 8, N * n, "omega")) ||
-        !(gear = borrow(&bs, gear_o, 0, 8, N * n, "gear")) || !(tmax = borrow(&bs, tmax_o, 0, 8, n, "tmax")) ||
-        !(gmax = borrow(&bs, gmax_o, 0, 8, n, "gmax")) || !(p = borrow(&bs, p_o, 1, 8, N, "p_dc"))) {
+    if (!(tau = borrow(&bs, tau_o, 0, DOUBLE, Nn, "tau")) || !(om = borrow(&bs, om_o, 0, DOUBLE, Nn, "omega")) ||
+        !(gear = borrow(&bs, gear_o, 0, DOUBLE, Nn, "gear")) || !(tmax = borrow(&bs, tmax_o, 0, DOUBLE, n, "tmax")) ||
+        !(gmax = borrow(&bs, gmax_o, 0, DOUBLE, n, "gmax")) || !(p = borrow(&bs, p_o, 1, DOUBLE, N, "p_dc"))) {
         release_all(&bs);
         return NULL;
     }
@@ -1056,13 +1224,14 @@ static PyObject *grid_parts(PyObject *self, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "_kernels.grid_parts: no samples");
         return NULL;
     }
-    bufs_t bs = {.k = 0};
+    bufs_t bs;
+    bs.k = 0;
     const double *t, *pdc;
     double *ei, *er, *erec, *pg, *pr;
-    if (!(t = borrow(&bs, t_o, 0, 8, N, "t")) || !(pdc = borrow(&bs, p_o, 0, 8, N, "p_dc")) ||
-        !(ei = borrow(&bs, ei_o, 1, 8, N - 1, "e_int")) || !(er = borrow(&bs, er_o, 1, 8, N - 1, "e_r")) ||
-        !(erec = borrow(&bs, erec_o, 1, 8, N - 1, "e_rec")) || !(pg = borrow(&bs, pg_o, 1, 8, N, "p_grid")) ||
-        !(pr = borrow(&bs, pr_o, 1, 8, N, "p_r"))) {
+    if (!(t = borrow(&bs, t_o, 0, DOUBLE, N, "t")) || !(pdc = borrow(&bs, p_o, 0, DOUBLE, N, "p_dc")) ||
+        !(ei = borrow(&bs, ei_o, 1, DOUBLE, N - 1, "e_int")) || !(er = borrow(&bs, er_o, 1, DOUBLE, N - 1, "e_r")) ||
+        !(erec = borrow(&bs, erec_o, 1, DOUBLE, N - 1, "e_rec")) || !(pg = borrow(&bs, pg_o, 1, DOUBLE, N, "p_grid")) ||
+        !(pr = borrow(&bs, pr_o, 1, DOUBLE, N, "p_r"))) {
         release_all(&bs);
         return NULL;
     }
@@ -1112,18 +1281,19 @@ static PyObject *line_table(PyObject *self, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "_kernels.line_table: bad sizes (at least 3 nodes, at most 32 axes)");
         return NULL;
     }
-    bufs_t bs = {.k = 0};
+    bufs_t bs;
+    bs.k = 0;
     const double *A, *B, *G, *S, *gmax, *u, *tmax, *jm, *fc, *fv, *dq;
     double *C, *tab, *coul, *om;
-    if (!(A = borrow(&bs, A_o, 0, 8, K * n, "A")) || !(B = borrow(&bs, B_o, 0, 8, K * n, "B")) ||
-        !(G = borrow(&bs, G_o, 0, 8, K * n, "G")) || !(S = borrow(&bs, s_o, 0, 8, K, "s")) ||
-        !(gmax = borrow(&bs, gmax_o, 0, 8, n, "max_gear_torque")) || !(u = borrow(&bs, u_o, 0, 8, n, "gear_ratio")) ||
-        !(tmax = borrow(&bs, tmax_o, 0, 8, n, "max_motor_torque")) ||
-        !(jm = borrow(&bs, jm_o, 0, 8, n, "rotor_inertia")) || !(fc = borrow(&bs, fc_o, 0, 8, n, "coulomb")) ||
-        !(fv = borrow(&bs, fv_o, 0, 8, n, "viscous")) || !(dq = borrow(&bs, dq_o, 0, 8, n, "dq")) ||
-        !(C = borrow(&bs, C_o, 1, 8, (K - 1) * 4 * 3 * n, "C")) ||
-        !(tab = borrow(&bs, tab_o, 1, 8, (K - 1) * 16 * 2 * n, "table")) ||
-        !(coul = borrow(&bs, coul_o, 1, 8, n, "coulomb_out")) || !(om = borrow(&bs, om_o, 1, 8, n, "omega_out"))) {
+    if (!(A = borrow(&bs, A_o, 0, DOUBLE, K * n, "A")) || !(B = borrow(&bs, B_o, 0, DOUBLE, K * n, "B")) ||
+        !(G = borrow(&bs, G_o, 0, DOUBLE, K * n, "G")) || !(S = borrow(&bs, s_o, 0, DOUBLE, K, "s")) ||
+        !(gmax = borrow(&bs, gmax_o, 0, DOUBLE, n, "max_gear_torque")) || !(u = borrow(&bs, u_o, 0, DOUBLE, n, "gear_ratio")) ||
+        !(tmax = borrow(&bs, tmax_o, 0, DOUBLE, n, "max_motor_torque")) ||
+        !(jm = borrow(&bs, jm_o, 0, DOUBLE, n, "rotor_inertia")) || !(fc = borrow(&bs, fc_o, 0, DOUBLE, n, "coulomb")) ||
+        !(fv = borrow(&bs, fv_o, 0, DOUBLE, n, "viscous")) || !(dq = borrow(&bs, dq_o, 0, DOUBLE, n, "dq")) ||
+        !(C = borrow(&bs, C_o, 1, DOUBLE, (K - 1) * 4 * 3 * n, "C")) ||
+        !(tab = borrow(&bs, tab_o, 1, DOUBLE, (K - 1) * 16 * 2 * n, "table")) ||
+        !(coul = borrow(&bs, coul_o, 1, DOUBLE, n, "coulomb_out")) || !(om = borrow(&bs, om_o, 1, DOUBLE, n, "omega_out"))) {
         release_all(&bs);
         return NULL;
     }
@@ -1211,6 +1381,7 @@ static PyObject *line_table(PyObject *self, PyObject *args)
 /* The worst ratio (and its column) over the phase-locked samples of the profile with phases
    [Tj, Tc, Tj, Tv, Tj, Tc, Tj] and jerk Jk, stretched in time by 1/il (_LineRatio._samples/_worst). */
 #define LW_BLOCK 8
+#define LW_MAX_SAMPLES (1 << 20) /* samples per phase */
 
 static inline __attribute__((always_inline)) void line_worst_body(
     const double *tab, Py_ssize_t K, Py_ssize_t n, const double *fc, const double *om, double Jk, double Tj, double Tc,
@@ -1331,14 +1502,16 @@ static PyObject *line_worst(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "OnnOOdddddii", &table, &K, &n, &coulomb, &omega, &Jk, &Tj, &Tc, &Tv, &il,
                           &m_short, &m_long))
         return NULL;
-    if (K < 2 || K > (1 << 20) || n < 1 || n > 32 || m_short < 1 || m_long < 1) {
-        PyErr_SetString(PyExc_ValueError, "_kernels.line_worst: bad sizes (at most 32 axes)");
+    if (K < 2 || K > (1 << 20) || n < 1 || n > 32 || m_short < 1 || m_long < 1 || m_short > LW_MAX_SAMPLES ||
+        m_long > LW_MAX_SAMPLES) {
+        PyErr_SetString(PyExc_ValueError, "_kernels.line_worst: bad sizes (at most 32 axes, 2^20 samples a phase)");
         return NULL;
     }
-    bufs_t bs = {.k = 0};
+    bufs_t bs;
+    bs.k = 0;
     const double *tab, *fc, *om;
-    if (!(tab = borrow(&bs, table, 0, 8, (K - 1) * 16 * 2 * n, "table")) ||
-        !(fc = borrow(&bs, coulomb, 0, 8, n, "coulomb")) || !(om = borrow(&bs, omega, 0, 8, n, "omega_s"))) {
+    if (!(tab = borrow(&bs, table, 0, DOUBLE, (K - 1) * 16 * 2 * n, "table")) ||
+        !(fc = borrow(&bs, coulomb, 0, DOUBLE, n, "coulomb")) || !(om = borrow(&bs, omega, 0, DOUBLE, n, "omega_s"))) {
         release_all(&bs);
         return NULL;
     }
@@ -1461,15 +1634,16 @@ static PyObject *line_root(PyObject *self, PyObject *args)
     r.lo = lo;
     r.hi = hi;
     r.last_x = NAN;
-    if (r.K < 2 || r.K > (1 << 20) || r.n < 1 || r.n > 32 || r.m_short < 1 || r.m_long < 1 || r.mode < 0 ||
-        r.mode > 1) {
+    if (r.K < 2 || r.K > (1 << 20) || r.n < 1 || r.n > 32 || r.m_short < 1 || r.m_long < 1 ||
+        r.m_short > LW_MAX_SAMPLES || r.m_long > LW_MAX_SAMPLES || r.mode < 0 || r.mode > 1) {
         PyErr_SetString(PyExc_ValueError, "_kernels.line_root: bad sizes or mode");
         return NULL;
     }
     if (load_brentq() < 0) return NULL;
-    bufs_t bs = {.k = 0};
-    if (!(r.tab = borrow(&bs, table, 0, 8, (r.K - 1) * 16 * 2 * r.n, "table")) ||
-        !(r.fc = borrow(&bs, coulomb, 0, 8, r.n, "coulomb")) || !(r.om = borrow(&bs, omega, 0, 8, r.n, "omega_s"))) {
+    bufs_t bs;
+    bs.k = 0;
+    if (!(r.tab = borrow(&bs, table, 0, DOUBLE, (r.K - 1) * 16 * 2 * r.n, "table")) ||
+        !(r.fc = borrow(&bs, coulomb, 0, DOUBLE, r.n, "coulomb")) || !(r.om = borrow(&bs, omega, 0, DOUBLE, r.n, "omega_s"))) {
         release_all(&bs);
         return NULL;
     }
