@@ -40,6 +40,7 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy.optimize import minimize
 
+from .._threads import pin_blas_threads
 from ..energy import cycle_energy, evaluate_trajectory
 from ..errors import InputError, PlanningError
 from ..modes import Objective
@@ -821,7 +822,11 @@ def optimize_motion(robot: Robot, q_a, original: Motion, options: OptimizeOption
     progress : callable (message, done, total), optional
 
     With ``n_vias = K > 1`` the problem with K − 1 via-points is solved too and the better result is
-    returned (so K via-points never do worse than fewer: "up to K")."""
+    returned (so K via-points never do worse than fewer: "up to K").
+
+    The solve runs with every loaded BLAS library on one thread (:func:`viaopt._threads.pin_blas_threads`,
+    process wide and kept): the optimum is then the same whatever the machine's thread count."""
+    pin_blas_threads()
     opt = options or OptimizeOptions()
     if opt.n_vias > 1:
         fewer = optimize_motion(robot, q_a, original, replace(opt, n_vias=opt.n_vias - 1), planner, progress)
