@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -145,7 +146,9 @@ class LogIdentification:
     grid input); ``powers`` the DESIGN contract's six powers [W]; ``torque_constants``, ``payload``,
     ``friction`` and ``power_fit`` the fit records (None when the log has no such data); ``kept``
     the quantities the log does not determine (kept from the robot file, with the reason);
-    ``warnings`` every doubtful fit; ``doc`` the fitted drive file (tomlkit) and ``robot`` built from it.
+    ``warnings`` every doubtful fit; ``coverage`` the joint speeds [rad/s] and torques [N·m] the
+    log covers (:func:`log_coverage`; None for a power CSV); ``doc`` the fitted drive file (tomlkit)
+    and ``robot`` built from it.
     """
 
     source: str
@@ -157,6 +160,7 @@ class LogIdentification:
     power_fit: object | None = None
     kept: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
+    coverage: dict | None = None
     doc: object | None = field(default=None, repr=False)
     robot: object | None = field(default=None, repr=False)
 
@@ -171,6 +175,7 @@ class LogIdentification:
             v = getattr(self, k)
             d[k] = asdict(v) if v is not None else None
         d["kept"], d["warnings"] = list(self.kept), list(self.warnings)
+        d["coverage"] = self.coverage
         return d
 
 
@@ -225,6 +230,7 @@ def identify_log(path: Path, base_file: Path | str) -> LogIdentification:
     robot0 = _robot_of(doc, base)
     log = read_rtde(path, robot0.dof)
     out = LogIdentification(str(path), "arm", IdentifyResult(*[float("nan")] * 6), doc=doc)
+    out.coverage = log_coverage(robot0, rtde_trajectory(log), log.target_moment)
     kt = _fit_kt(log, robot0, doc, out, tag)
     _fit_payload_into(log, base, doc, out, tag)
     robot = _robot_of(doc, base)
@@ -238,11 +244,35 @@ def identify_log(path: Path, base_file: Path | str) -> LogIdentification:
     return out
 
 
+def log_coverage(robot, traj: SampledTrajectory, torque=None) -> dict:
+    """What a log covers, per axis: the joint-speed range ``|q̇|`` [rad/s] and the joint-torque range
+    [N·m] (the controller's ``target_moment`` when given, else the model's gear torques), plus the
+    duration [s], the samples and the fraction of samples at rest [-] (no axis faster than 0.005
+    rad/s).  A model fitted on one log extrapolates on a log that leaves these ranges."""
+    from ..robot import dynamics as dyn
+
+    qd = np.asarray(traj.qd, float)
+    tau = np.asarray(torque, float) if torque is not None else dyn.gear_torques(robot, traj.q, traj.qd, traj.qdd)
+    aq = np.abs(qd)
+    axes = [{"axis": a.name, "speed_range_rad_s": [float(aq[:, i].min()), float(aq[:, i].max())],
+             "torque_range_Nm": [float(np.nanmin(tau[:, i])), float(np.nanmax(tau[:, i]))]}
+            for i, a in enumerate(robot.axes)]
+    return {"axes": axes, "duration_s": float(traj.t[-1] - traj.t[0]), "samples": int(qd.shape[0]),
+            "rest_fraction": float(np.mean(_standstill(qd)))}
+
+
+def _speed_text(out: LogIdentification) -> str:
+    if not out.coverage:
+        return "n/a"
+    return ", ".join(f"{a['axis']} {a['speed_range_rad_s'][1]:.2f}" for a in out.coverage["axes"]) + " rad/s"
+
+
 def _identify_trace(path: Path, base: Path, doc, tag: str) -> LogIdentification:
     """A trace CSV with measured torques or currents: friction only (side unknown, powers NaN)."""
     robot = _robot_of(doc, base)
     fd = load_friction_data(path, robot)
     out = LogIdentification(str(path), "unknown", IdentifyResult(*[float("nan")] * 6), doc=doc)
+    out.coverage = log_coverage(robot, SampledTrajectory(t=fd.t, q=fd.q, qd=fd.qd, qdd=fd.qdd))
     _friction_into(robot, fd.q, fd.qd, fd.qdd, fd.tau, np.ones(robot.dof, bool), doc, out, tag)
     out.kept.append("energy constants: a trace CSV has no power column (p_grid)")
     out.kept.append("payload and torque constants: a trace CSV has no controller model torques")
@@ -269,11 +299,22 @@ def identify_command(log: Path, base: Path | str | None, write: Path | None) -> 
 def validate_logs(robot, logs: list[Path], offset_s: float = 0.0) -> dict:
     """Validate on several RTDE logs (each holds both trajectory and power): one row per log and the
     largest absolute energy error [%]."""
+    fitted = fitted_coverage(robot)
     rows = []
     for p in logs:
         res, _ = run_validate(robot, p, p, offset_s)
-        rows.append({"log": str(p), **res.as_dict()})
-    return {"robot": robot.name, "logs": rows,
+        row = {"log": str(p), **res.as_dict()}
+        log = read_rtde(p, robot.dof)
+        top = {a.name: float(np.max(np.abs(rtde_trajectory(log).qd[:, i]))) for i, a in enumerate(robot.axes)}
+        row["max_speed_rad_s"] = top
+        if fitted is not None:
+            lim = fitted.get("max_speed_rad_s", {})
+            outside = [a for a, v in top.items() if a in lim and v > COVERAGE_SLACK * lim[a] + 1e-3]
+            row["covered_by_fit"], row["outside_fit"] = not outside, outside
+        else:
+            row["covered_by_fit"], row["outside_fit"] = None, None
+        rows.append(row)
+    return {"robot": robot.name, "logs": rows, "fitted_on": fitted["log"] if fitted else None,
             "max_abs_error_percent": max(abs(r["energy_error_percent"]) for r in rows)}
 
 
@@ -298,7 +339,8 @@ def _fit_kt(log: RtdeLog, robot, doc, out: LogIdentification, tag: str) -> np.nd
         out.kept.append("torque constants: the log has no target_moment/target_current columns")
         return kt
     qd = log.target_qd if log.target_qd is not None else log.qd
-    out.torque_constants = fit_torque_constants(names, robot.gear_ratio, qd, log.target_moment, log.target_current)
+    out.torque_constants = fit_torque_constants(names, robot.gear_ratio, qd, log.target_moment, log.target_current,
+                                                base_k_motor=kt)
     fits = out.torque_constants
     good = sorted((j for j, f in enumerate(fits) if f.identified), key=lambda j: fits[j].rel_se)
     for i, f in enumerate(fits):
@@ -395,7 +437,7 @@ def _fit_power_into(log: RtdeLog, robot, doc, out: LogIdentification, tag: str) 
     tr = rtde_trajectory(log)
     smp = sample_dynamics(robot, tr, times=tr.t)
     kt = np.array([a.torque_constant_Nm_per_A for a in robot.axes])
-    R = np.array([a.winding_resistance_ohm for a in robot.axes])
+    R = R0 = np.array([a.winding_resistance_ohm for a in robot.axes])
     if not np.all(kt > 0):
         out.kept.append("copper losses: a torque constant is missing; constant arm power fitted without them")
         R, kt = np.zeros_like(R), np.ones_like(kt)
@@ -403,10 +445,18 @@ def _fit_power_into(log: RtdeLog, robot, doc, out: LogIdentification, tag: str) 
         R = np.ones_like(R)  # no starting resistances: fit one common resistance [Ω]
     p_mech = np.sum(smp.tau * smp.omega, axis=1)
     p_cu = np.sum(R * (smp.tau / kt) ** 2, axis=1)
-    fit = fit_arm_power(log.power, p_mech, p_cu, _standstill(tr.qd))
+    e0 = robot.energy
+    base_scale = 1.0 if e0.copper_losses and np.any(R0 > 0) else 0.0
+    fit = fit_arm_power(log.power, p_mech, p_cu, _standstill(tr.qd), base_P_const_W=e0.P_l_DC_W + e0.P_brk_W,
+                        base_scale=base_scale)
     out.power_fit = fit
     if fit.warning:
-        out.warnings.append(f"copper losses: {fit.warning}")
+        out.warnings.append(f"arm power fit: {fit.warning}")
+    scale_fitted = "resistance_scale" in fit.identified
+    if not scale_fitted:
+        why = dict(fit.not_identified).get("resistance_scale", "")
+        out.kept.append(f"copper losses (winding resistances): {why}; kept the robot file's "
+                        f"({'on' if base_scale else 'off'}), the constant arm power absorbs their mean")
     en = doc["energy"]
     p_brk = robot.energy.P_brk_W
     if fit.P_const_W < p_brk:
@@ -415,14 +465,18 @@ def _fit_power_into(log: RtdeLog, robot, doc, out: LogIdentification, tag: str) 
         p_brk = 0.0
     _set(en, "side", "arm", f"{tag} a UR RTDE log measures the 48 V arm input, not the control box")
     _set(en, "P_l_grid_W", 0.0, f"{tag} arm side: the control box's own draw is not in the log")
-    _set(en, "P_l_DC_W", round(fit.P_const_W - p_brk, 3),
-         f"{tag} constant arm power {fit.P_const_W:.2f} W minus P_brk_W (fit RMS {fit.rms_W:.2f} W)")
+    _set(en, "P_l_DC_W", round(max(fit.P_const_W - p_brk, 0.0), 3),
+         f"{tag} constant arm power {fit.P_const_W:.2f} W minus P_brk_W (fit RMS {fit.rms_W:.2f} W, condition "
+         f"{fit.condition:.3g}; arm power {fit.power_range_W[0]:.1f}–{fit.power_range_W[1]:.1f} W, joint speeds "
+         f"up to {_speed_text(out)})")
     old = en["P_brk_W"].trivia.comment.lstrip("# ") if "P_brk_W" in en else ""
     _set(en, "P_brk_W", round(p_brk, 3), f"kept{' (' + old + ')' if old else ''}: not determined by a log with the "
                                          "brakes released throughout")
     out.kept.append("P_brk_W: brakes released throughout the log; only P_l_DC_W + P_brk_W is determined")
     _set(en, "recuperation_efficiency", 1.0, f"{tag} arm side: generated power returns to the control box's bus")
-    if np.all(kt > 0) and fit.resistance_scale > 0:
+    if scale_fitted and not fit.resistance_scale > 0 and e0.copper_losses:
+        _set(en, "copper_losses", False, f"{tag} the copper-loss scale fitted on its bound 0")
+    if np.all(kt > 0) and fit.resistance_scale > 0 and scale_fitted:
         _set(en, "copper_losses", True, f"{tag} I²R of the motors, fitted")
         for i, ax in enumerate(doc["axes"]):
             _set(ax, "winding_resistance_ohm", round(float(R[i] * fit.resistance_scale), 5),
@@ -450,7 +504,37 @@ def write_identified(ident: LogIdentification, target: Path, base_file: Path | s
             "base file's.\n")
     for k in ident.kept:
         head += f"#   not determined by the log: {k}\n"
+    if ident.coverage:
+        head += ("# Fitted on joint speeds |qd| up to " + _speed_text(ident) + "; `viaopt validate` on held-out "
+                 "logs says which of them leave this range (the fit extrapolates there).\n")
+        cov = {a["axis"]: a["speed_range_rad_s"][1] for a in ident.coverage["axes"]}
+        head += f"# {COVERAGE_TAG} {json.dumps({'log': Path(ident.source).name, 'max_speed_rad_s': cov})}\n"
     return (head + "\n" + tomlkit.dumps(doc)).encode()
+
+
+#: the machine-readable header line of a fitted file: the fitting log's top joint speeds [rad/s]
+COVERAGE_TAG = "viaopt-identify-coverage:"
+#: a held-out log is covered when no joint is faster than this factor × the fitting log's top speed [-]
+COVERAGE_SLACK = 1.05
+
+
+def fitted_coverage(robot) -> dict | None:
+    """The fitting log's coverage recorded in a fitted robot file's header (``{log, max_speed_rad_s:
+    {axis: rad/s}}``), or None for a file not written by ``viaopt identify``."""
+    src = getattr(robot, "source", None)
+    try:
+        text = Path(src).read_text(encoding="utf-8") if src else ""
+    except (OSError, TypeError, ValueError):
+        return None
+    for line in text.splitlines():
+        if not line.startswith("#"):
+            break
+        if COVERAGE_TAG in line:
+            try:
+                return json.loads(line.split(COVERAGE_TAG, 1)[1])
+            except ValueError:
+                return None
+    return None
 
 
 def validate_command(robot, logs, trajectory, power, offset_s: float = 0.0, plot=None) -> tuple[dict, dict]:

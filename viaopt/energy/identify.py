@@ -100,10 +100,146 @@ def detect_phases(t, p_grid, min_run_s: float = 0.5, window_s: float = 0.1) -> n
     return ph
 
 
+# --------------------------------------------------------------------------- guard rails of every linear fit
+
+#: a scaled regressor (unit-norm columns) with a larger condition number does not determine all its
+#: parameters: those along its weakest direction are kept at the starting file's values [-]
+COND_MAX = 100.0
+
+
+@dataclass(frozen=True)
+class BoundedFit:
+    """A bounded, scaled linear least-squares fit with its identifiability verdict.
+
+    ``names`` of the parameters, ``value`` (those not identified at their ``base`` value), ``se``
+    their standard errors (unconstrained, NaN where not fitted), ``identified`` per parameter,
+    ``at_bound`` per parameter (a fitted value on its physical bound), ``condition`` the condition
+    number of the scaled regressor of all parameters and ``condition_fitted`` of those fitted [-],
+    ``r2`` [-] and ``rms`` (the data's unit) of the residual, ``not_identified`` ``(name, reason)``.
+    """
+
+    names: tuple[str, ...]
+    value: np.ndarray
+    se: np.ndarray
+    identified: np.ndarray
+    at_bound: np.ndarray
+    condition: float
+    condition_fitted: float
+    r2: float
+    rms: float
+    not_identified: tuple[tuple[str, str], ...] = ()
+
+    def __getitem__(self, name: str) -> float:
+        return float(self.value[self.names.index(name)])
+
+
+def bounded_lsq(X, y, names, lower, upper, base, keep_order=None, cond_max: float = COND_MAX, strict=(),
+                fixed=None) -> BoundedFit:
+    """Fit ``y ≈ X θ`` with ``lower ≤ θ ≤ upper``, fixing what the data cannot determine at ``base``.
+
+    The columns are scaled to unit norm (so the verdict does not depend on the parameters' units).
+    While the scaled regressor of the free parameters has a condition number above ``cond_max``
+    (or a zero column), the parameter with the largest share of its weakest right singular vector
+    — among those with at least half the largest share, the one last in ``keep_order`` — is fixed
+    at its ``base`` value and moved to the known side.  The rest is solved by
+    :func:`scipy.optimize.lsq_linear` within the bounds (in the scaled variables).
+
+    Parameters
+    ----------
+    X : (N, p)
+        Regressor (any units; rows with a non-finite entry are left out).
+    y : (N,)
+        Data.
+    names : sequence of str, length p
+        Parameter names (for the verdicts).
+    lower, upper : (p,)
+        Physical bounds (``-inf``/``inf`` for none); ``lower < upper``.
+    base : (p,)
+        The starting file's values, used for parameters the data do not determine (clipped into
+        the bounds; NaN means "none": such a parameter is then reported NaN).
+    keep_order : sequence of str, optional
+        Names from the one to keep longest to the one to fix first (default ``names``).
+    cond_max : float
+        Largest acceptable condition number of the scaled regressor [-].
+    strict : sequence of str
+        Parameters that are not determined as soon as they take part in the weakest direction at
+        all (a share of at least 0.1 of its largest): fixing a partner at a guessed value would
+        bias them (a torque constant against the controller's unknown friction feed-forward).
+    fixed : dict, optional
+        ``{name: reason}``: parameters held at ``base`` from the start (the caller's own verdict).
+    """
+    from scipy.optimize import lsq_linear
+
+    X = np.asarray(X, float)
+    y = np.asarray(y, float)
+    names = tuple(names)
+    p = len(names)
+    lo, hi = np.asarray(lower, float), np.asarray(upper, float)
+    b = np.clip(np.asarray(base, float), lo, hi)
+    rank = {n: k for k, n in enumerate(keep_order or names)}
+    ok = np.all(np.isfinite(X), axis=1) & np.isfinite(y)
+    X, y = X[ok], y[ok]
+    norm = np.sqrt(np.sum(X * X, axis=0))
+    why: dict[int, str] = {names.index(n): r for n, r in (fixed or {}).items()}
+    free = [j for j in range(p) if j not in why]
+    for j in list(free):
+        if not norm[j] > 0 or y.size < p:
+            why[j] = ("its regressor is zero throughout the log" if not norm[j] > 0
+                      else f"only {y.size} samples for {p} parameters")
+            free.remove(j)
+
+    def cond_of(cols):
+        if not cols:
+            return 1.0, None
+        sv, vt = np.linalg.svd(X[:, cols] / norm[cols], full_matrices=False)[1:]
+        return (float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")), vt[-1]
+
+    cond_all = cond_of([j for j in range(p) if norm[j] > 0])[0]
+    while free:
+        c, v = cond_of(free)
+        if c <= cond_max:
+            break
+        share = np.abs(v)
+        cand = [free[k] for k in range(len(free)) if names[free[k]] in strict and share[k] >= 0.1 * share.max()]
+        cand = cand or [free[k] for k in range(len(free)) if share[k] >= 0.5 * share.max()]
+        drop = max(cand, key=lambda j: rank.get(names[j], p))
+        partners = [names[free[k]] for k in range(len(free)) if free[k] != drop and share[k] >= 0.1 * share.max()]
+        why[drop] = (f"not determined by the log: the scaled regressor's condition number is {c:.3g} > {cond_max:g}"
+                     + (f" (nearly a combination of {', '.join(partners)})" if partners else ""))
+        free.remove(drop)
+    value = b.copy()
+    fixed = [j for j in range(p) if j not in free]
+    known = X[:, fixed] @ np.where(np.isfinite(b[fixed]), b[fixed], 0.0) if fixed else np.zeros_like(y)
+    r = y - known
+    se = np.full(p, np.nan)
+    at = np.zeros(p, bool)
+    cond_fit = cond_of(free)[0]
+    if free:
+        A = X[:, free] / norm[free]
+        sol = lsq_linear(A, r, bounds=(lo[free] * norm[free], hi[free] * norm[free]), method="bvls")
+        value[free] = sol.x / norm[free]
+        r = r - A @ sol.x
+        dof = max(y.size - len(free), 1)
+        cov = float(r @ r) / dof * np.linalg.pinv(A.T @ A)
+        se[free] = np.sqrt(np.maximum(np.diag(cov), 0.0)) / norm[free]
+        tol = 1e-9 * np.maximum(1.0, np.abs(value[free]))
+        at[free] = (np.abs(value[free] - lo[free]) <= tol) | (np.abs(value[free] - hi[free]) <= tol)
+    ss_tot = float(np.sum((y - y.mean()) ** 2)) if y.size else 0.0
+    return BoundedFit(names=names, value=value, se=se, identified=np.isin(np.arange(p), free), at_bound=at,
+                      condition=cond_all, condition_fitted=cond_fit,
+                      r2=1.0 - float(r @ r) / ss_tot if ss_tot > 0 else float("nan"),
+                      rms=float(np.sqrt(np.mean(r * r))) if y.size else float("nan"),
+                      not_identified=tuple((names[j], why[j]) for j in range(p) if j in why))
+
+
 # --------------------------------------------------------------------------- arm-side (UR RTDE) fits
 
 #: a torque constant whose relative standard error exceeds this is not identified [-]
 KT_MAX_REL_SE = 0.15
+#: the torque-constant fit's condition limit [-]: higher than :data:`COND_MAX`, since its model is
+#: the controller's own computation (set point = model torque / k + feed-forward), nearly exact, so
+#: an ill-conditioned regressor amplifies little model error (its noise is in ``rel_se``)
+KT_COND_MAX = 1000.0
 
 
 @dataclass(frozen=True)
@@ -112,7 +248,8 @@ class TorqueConstantFit:
 
     ``k_joint_Nm_per_A`` [N·m/A, joint side] and ``k_motor_Nm_per_A`` (= joint / gear ratio) [N·m/A],
     ``rel_se`` its relative standard error [-], ``r2`` of the fit [-]; ``identified`` False with the
-    ``reason`` when the log does not determine it (then the k fields are NaN).
+    ``reason`` when the log does not determine it (then the k fields are NaN).  ``speed_range_rad_s``
+    and ``torque_range_Nm`` are the ranges of ``|q̇|`` [rad/s] and ``target_moment`` [N·m] fitted.
     """
 
     axis: str
@@ -122,10 +259,15 @@ class TorqueConstantFit:
     r2: float
     identified: bool
     reason: str | None = None
+    speed_range_rad_s: tuple[float, float] = (float("nan"), float("nan"))  # |q̇| fitted [rad/s]
+    torque_range_Nm: tuple[float, float] = (float("nan"), float("nan"))    # target_moment fitted [N·m]
+    condition: float = float("nan")                                       # scaled regressor's [-]
+    not_identified: tuple[str, ...] = ()                                  # of 1/k, c_c, c_v, c_0
 
 
 def fit_torque_constants(axes: list[str], gear_ratio, qd, target_moment, target_current,
-                         smoothing_rad_s: float = 0.5) -> list[TorqueConstantFit]:
+                         smoothing_rad_s: float = 0.5, base_k_motor=None,
+                         cond_max: float = KT_COND_MAX) -> list[TorqueConstantFit]:
     """Torque constants from ``target_current = target_moment / k + c_c sgn(ω) + c_v q̇ + c_0`` per axis.
 
     The controller's current set point is its model torque divided by the joint-side torque constant
@@ -142,44 +284,53 @@ def fit_torque_constants(axes: list[str], gear_ratio, qd, target_moment, target_
     qd, target_moment, target_current : (N, n)
         Joint velocities [rad/s], the controller's model torques [N·m, joint side], its current set
         points [A].
+    smoothing_rad_s : float
+        Motor speed of the smooth sign ``tanh(ω/…)`` of the feed-forward [rad/s].
+    base_k_motor : (n,), optional
+        The starting file's motor torque constants [N·m/A] (0 or NaN: none).
+    cond_max : float
+        Largest acceptable condition number of the scaled regressor [-].
     """
     qd, tm, tc = (np.asarray(x, float) for x in (qd, target_moment, target_current))
     u = np.asarray(gear_ratio, float)
+    kb = np.full(len(axes), np.nan) if base_k_motor is None else np.asarray(base_k_motor, float)
     out = []
+    nan = float("nan")
     for i, name in enumerate(axes):
         w = u[i] * qd[:, i]
         X = np.column_stack([tm[:, i], np.tanh(w / smoothing_rad_s), qd[:, i], np.ones_like(w)])
         y = tc[:, i]
         ok = np.all(np.isfinite(X), axis=1) & np.isfinite(y)
         X, y = X[ok], y[ok]
-        nan = float("nan")
+        speed = (float(np.min(np.abs(qd[ok, i]))), float(np.max(np.abs(qd[ok, i])))) if y.size else (nan, nan)
+        torque = (float(np.min(X[:, 0])), float(np.max(X[:, 0]))) if y.size else (nan, nan)
         if y.size < 8:
-            out.append(TorqueConstantFit(name, nan, nan, nan, nan, False, f"only {y.size} samples"))
+            out.append(TorqueConstantFit(name, nan, nan, nan, nan, False, f"only {y.size} samples",
+                                         speed_range_rad_s=speed, torque_range_Nm=torque))
             continue
-        coef, se, r2 = _ols(X, y)
-        a, sa = coef[0], se[0]
-        rel = float(sa / abs(a)) if a != 0 else float("inf")
-        if not a > 0:
-            reason = f"target_current does not rise with target_moment (slope {a:.3g} A/N·m)"
+        base_a = 1.0 / (kb[i] * u[i]) if kb[i] > 0 else nan
+        fit = bounded_lsq(X, y, ("1/k", "c_c", "c_v", "c_0"), [0.0, 0.0, 0.0, -np.inf], [np.inf] * 4,
+                          [base_a, 0.0, 0.0, 0.0], keep_order=("1/k", "c_0", "c_v", "c_c"),
+                          cond_max=cond_max, strict=("1/k",))
+        a, sa = fit.value[0], fit.se[0]
+        rel = float(sa / abs(a)) if a != 0 and fit.identified[0] else float("inf")
+        if not fit.identified[0]:
+            reason = "1/k " + dict(fit.not_identified)["1/k"]
+        elif not a > 0:
+            reason = "target_current does not rise with target_moment (slope on its bound 0 A/N·m)"
         elif rel > KT_MAX_REL_SE:
             reason = (f"target_moment varies too little (std {np.std(X[:, 0]):.3g} N·m): relative standard "
                       f"error {100 * rel:.0f} % > {100 * KT_MAX_REL_SE:.0f} %")
         else:
             reason = None
         k = 1.0 / a if reason is None else nan
-        out.append(TorqueConstantFit(name, k, k / u[i], rel, r2, reason is None, reason))
+        out.append(TorqueConstantFit(name, k, k / u[i], rel, fit.r2, reason is None, reason, speed, torque,
+                                     fit.condition, tuple(n for n, _ in fit.not_identified)))
     return out
 
 
-def _ols(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """Least squares: coefficients, their standard errors and R² (about the mean)."""
-    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
-    r = y - X @ coef
-    dof = max(y.size - X.shape[1], 1)
-    s2 = float(r @ r) / dof
-    cov = s2 * np.linalg.pinv(X.T @ X)
-    ss_tot = float(np.sum((y - y.mean()) ** 2)) or 1e-300
-    return coef, np.sqrt(np.maximum(np.diag(cov), 0.0)), 1.0 - float(r @ r) / ss_tot
+#: a copper-loss scale with a larger standard error is not determined by the log (kept) [-]
+SCALE_MAX_SE = 0.5
 
 
 @dataclass(frozen=True)
@@ -189,7 +340,11 @@ class ArmPowerFit:
     ``P_const_W`` = ``P_0`` [W] (constant arm electronics and brakes: the arm-side HOLD power without
     copper losses), ``resistance_scale`` ``s`` [-] on the given winding resistances, ``r2`` and
     ``rms_W`` [W] of the power fit, ``P_standstill_W`` the measured power while no axis moves [W]
-    (NaN without such samples), ``warning`` when ``s`` had to be held at 0.
+    (NaN without such samples), ``warning`` when a parameter sits on its bound or is not determined.
+    Both are bounded, ``0 ≤ P_0 ≤ max P`` and ``s ≥ 0``; ``condition`` is the condition number of
+    the scaled regressor ``[1, Σ R I²]`` [-], ``identified`` names the parameters the log determines
+    (one it does not is kept at the starting file's value, ``not_identified`` says why), and
+    ``power_range_W`` the measured power range fitted [W].
     """
 
     P_const_W: float
@@ -199,10 +354,23 @@ class ArmPowerFit:
     P_standstill_W: float
     samples: int
     warning: str | None = None
+    condition: float = float("nan")
+    identified: tuple[str, ...] = ()
+    not_identified: tuple[tuple[str, str], ...] = ()
+    P_const_se_W: float = float("nan")
+    resistance_scale_se: float = float("nan")
+    power_range_W: tuple[float, float] = (float("nan"), float("nan"))
 
 
-def fit_arm_power(p_measured, p_mech, p_copper_unit, standstill=None) -> ArmPowerFit:
-    """Fit ``p_measured = P_0 + p_mech + s · p_copper_unit`` for ``P_0`` [W] and ``s`` [-].
+def fit_arm_power(p_measured, p_mech, p_copper_unit, standstill=None, base_P_const_W: float = float("nan"),
+                  base_scale: float = 0.0, cond_max: float = COND_MAX) -> ArmPowerFit:
+    """Fit ``p_measured = P_0 + p_mech + s · p_copper_unit`` for ``P_0`` [W] and ``s`` [-], bounded.
+
+    ``0 ≤ P_0 ≤ max(p_measured)`` and ``s ≥ 0`` (:func:`bounded_lsq`); when the copper-loss
+    regressor is nearly constant (slow motions with long rests: the holding currents dominate, and
+    ``Σ R I²`` is nearly collinear with the constant), ``s`` is not determined and kept at
+    ``base_scale`` (the starting file's), and ``P_0`` absorbs the mean copper loss; so is an ``s``
+    whose standard error exceeds :data:`SCALE_MAX_SE` (a short log).
 
     Parameters
     ----------
@@ -214,21 +382,34 @@ def fit_arm_power(p_measured, p_mech, p_copper_unit, standstill=None) -> ArmPowe
         Copper losses with the starting resistances ``Σ R_i I_i²`` [W].
     standstill : (N,) bool, optional
         Samples where no axis moves (their measured median is reported).
+    base_P_const_W : float
+        The starting file's constant arm power ``P_l_DC + P_brk`` [W] (kept only when even the
+        constant is not determined, e.g. a log of fewer than 2 samples).
+    base_scale : float
+        The starting file's scale on the resistances [-]: 1 with its copper losses on, 0 without.
+    cond_max : float
+        Largest acceptable condition number of the scaled regressor [-].
     """
     p, pm, pc = (np.asarray(x, float) for x in (p_measured, p_mech, p_copper_unit))
     y = p - pm
-    X = np.column_stack([np.ones_like(y), pc])
-    coef, _, _ = _ols(X, y)
-    warning = None
-    if not coef[1] >= 0:
-        warning = (f"copper-loss scale fitted negative ({coef[1]:.3g}): held at 0 (the log does not show "
-                   "copper losses above its noise)")
-        coef = np.array([float(np.mean(y)), 0.0])
-    model = pm + X @ coef
-    r = p - model
-    ss_tot = float(np.sum((p - p.mean()) ** 2)) or 1e-300
+    top = float(np.nanmax(p)) if p.size else 0.0
+    args = (np.column_stack([np.ones_like(y), pc]), y, ("P_const_W", "resistance_scale"), [0.0, 0.0],
+            [max(top, 1e-9), np.inf], [base_P_const_W, base_scale])
+    fit = bounded_lsq(*args, cond_max=cond_max)
+    if fit.identified[1] and fit.se[1] > SCALE_MAX_SE:
+        fit = bounded_lsq(*args, cond_max=cond_max, fixed={"resistance_scale": (
+            f"not determined by the log: {fit.value[1]:.3g} ± {fit.se[1]:.3g} (standard error > {SCALE_MAX_SE:g})")})
+    warn = [f"{n}: {why}; kept the robot file's {fit[n]:.4g}" for n, why in fit.not_identified]
+    for k, n in enumerate(fit.names):
+        if fit.at_bound[k] and fit.identified[k]:
+            warn.append(f"{n} fitted on its physical bound ({fit[n]:.4g}; the unbounded fit lies outside)")
     st = np.asarray(standstill, bool) if standstill is not None else np.zeros(p.size, bool)
-    return ArmPowerFit(P_const_W=float(coef[0]), resistance_scale=float(coef[1]),
-                       r2=1.0 - float(r @ r) / ss_tot, rms_W=float(np.sqrt(np.mean(r * r))),
-                       P_standstill_W=float(np.median(p[st])) if st.sum() >= 3 else float("nan"),
-                       samples=int(p.size), warning=warning)
+    ss_tot = float(np.sum((p - p.mean()) ** 2)) or 1e-300  # R² of the power itself, as before
+    return ArmPowerFit(P_const_W=fit["P_const_W"], resistance_scale=fit["resistance_scale"],
+                       r2=1.0 - p.size * fit.rms**2 / ss_tot,
+                       rms_W=fit.rms, P_standstill_W=float(np.median(p[st])) if st.sum() >= 3 else float("nan"),
+                       samples=int(p.size), warning="; ".join(warn) or None, condition=fit.condition,
+                       identified=tuple(n for k, n in enumerate(fit.names) if fit.identified[k]),
+                       not_identified=fit.not_identified, P_const_se_W=float(fit.se[0]),
+                       resistance_scale_se=float(fit.se[1]),
+                       power_range_W=(float(np.nanmin(p)), top) if p.size else (float("nan"),) * 2)

@@ -161,22 +161,44 @@ class AxisFriction:
     reason: str | None = None
     warning: str | None = None
     max_speed_rad_s: float = float("nan")  # fastest joint speed among the fitted samples [rad/s]
+    speed_range_rad_s: tuple[float, float] = (float("nan"), float("nan"))  # |q̇| of the fitted samples [rad/s]
+    torque_range_Nm: tuple[float, float] = (float("nan"), float("nan"))    # measured motor torque fitted [N·m]
+    condition: float = float("nan")         # the scaled regressor's condition number [-]
+    not_identified: tuple[str, ...] = ()    # coefficients kept at the robot file's values
 
 
-def fit_axis_friction(robot: Robot, q, qd, qdd, tau_motor, min_speed: float = 1.0) -> list[AxisFriction]:
+def fit_axis_friction(robot: Robot, q, qd, qdd, tau_motor, min_speed: float = 1.0,
+                      cond_max: float | None = None) -> list[AxisFriction]:
     """Fit ``f_c, f_v ≥ 0`` per axis to measured motor torques minus the rigid-body model.
 
     As :func:`identify_friction` (one band), but every axis gets a verdict: too few samples above
-    ``min_speed`` [rad/s, motor side] → not identified, with the reason; a negative unconstrained
-    coefficient → the non-negative least-squares fit with a warning naming the unconstrained value;
-    R² < :data:`R2_WARN` → a warning.  Nothing is dropped or clamped silently.
+    ``min_speed`` [rad/s, motor side] → not identified, with the reason; a coefficient the log does
+    not determine (the scaled regressor ``[sgn ω, ω]`` worse conditioned than ``cond_max``, e.g. an
+    axis that always moves at one speed) → kept at the robot file's value, with a warning
+    (:func:`viaopt.energy.identify.bounded_lsq`); a negative unconstrained coefficient → the
+    non-negative fit with a warning naming the unconstrained value; R² < :data:`R2_WARN` → a
+    warning.  Nothing is dropped or clamped silently.  Each fit carries the joint-speed [rad/s] and
+    motor-torque [N·m] ranges it was fitted on.
+
+    Parameters
+    ----------
+    q, qd, qdd : (N, n)
+        Joint positions [rad], velocities [rad/s], accelerations [rad/s²].
+    tau_motor : (N, n)
+        Measured motor torque [N·m].
+    min_speed : float
+        Motor speeds below this [rad/s] are left out.
+    cond_max : float, optional
+        Largest acceptable condition number [-] (default
+        :data:`viaopt.energy.identify.COND_MAX`).
     """
-    from scipy.optimize import nnls
+    from ..energy.identify import COND_MAX, bounded_lsq
 
     q, qd, qdd, tau = (np.asarray(x, dtype=float) for x in (q, qd, qdd, tau_motor))
     u = robot.gear_ratio
     resid = tau - (dyn.gear_torques(robot, q, qd, qdd) / u + robot.rotor_inertia * u * qdd)
     omega = u * qd
+    fc0, fv0 = robot.friction()
     out = []
     nan = float("nan")
     for i, ax in enumerate(robot.axes):
@@ -190,18 +212,22 @@ def fit_axis_friction(robot: Robot, q, qd, qdd, tau_motor, min_speed: float = 1.
             continue
         w, y = omega[sel, i], resid[sel, i]
         X = np.column_stack([np.tanh(w / dyn.FRICTION_SMOOTHING_RAD_S), w])
-        coef, *_ = np.linalg.lstsq(X, y, rcond=None)
-        warn = []
-        if np.any(coef < 0):
-            free = coef.copy()
-            coef, _ = nnls(X, y)
-            warn.append(f"unconstrained fit f_c = {free[0]:.3g} N·m, f_v = {free[1]:.3g} N·m·s/rad has a negative "
-                        "coefficient: non-negative fit used")
-        r = y - X @ coef
-        ss_tot = float(np.sum((y - y.mean()) ** 2)) or 1e-300
-        r2 = 1.0 - float(r @ r) / ss_tot
+        fit = bounded_lsq(X, y, ("coulomb_Nm", "viscous_Nms"), [0.0, 0.0], [np.inf, np.inf], [fc0[i], fv0[i]],
+                          cond_max=COND_MAX if cond_max is None else cond_max)
+        warn = [f"{name} {why}; kept the robot file's {fit[name]:.4g}" for name, why in fit.not_identified]
+        if fit.identified.all():
+            free, *_ = np.linalg.lstsq(X, y, rcond=None)
+            if np.any(free < 0):
+                warn.append(f"unconstrained fit f_c = {free[0]:.3g} N·m, f_v = {free[1]:.3g} N·m·s/rad has a negative "
+                            "coefficient: non-negative fit used")
+        elif fit.at_bound[fit.identified].any():
+            warn.append("the fitted coefficient sits on its bound 0 (the unbounded fit is negative)")
+        r2 = fit.r2
         if r2 < R2_WARN:
             warn.append(f"R² = {r2:.3f} < {R2_WARN}: friction explains little of the residual torque")
-        out.append(AxisFriction(ax.name, float(coef[0]), float(coef[1]), r2, float(np.sqrt(np.mean(r * r))), n,
-                                True, None, "; ".join(warn) or None, float(np.max(np.abs(qd[sel, i])))))
+        aq = np.abs(qd[sel, i])
+        out.append(AxisFriction(ax.name, fit["coulomb_Nm"], fit["viscous_Nms"], r2, fit.rms, n, True, None,
+                                "; ".join(warn) or None, float(aq.max()), (float(aq.min()), float(aq.max())),
+                                (float(tau[sel, i].min()), float(tau[sel, i].max())), fit.condition,
+                                tuple(name for name, _ in fit.not_identified)))
     return out

@@ -4,7 +4,8 @@ The torques a controller computes for its own set points include the payload it 
 The gear torque is linear in the inertial parameters of the link that carries the TCP (Atkeson et
 al. 1986; Pinocchio's ``computeJointTorqueRegressor``), so the difference between the controller's
 torques and the model of the bare arm, ``Δτ = Y(q, q̇, q̈) π``, is fitted by least squares for the
-payload's mass ``m`` and first moment ``m c``; the payload is taken as a point mass, whose
+payload's mass ``m ≥ 0`` and first moment ``m c`` (bounded and guarded:
+:func:`viaopt.energy.identify.bounded_lsq`); the payload is taken as a point mass, whose
 rotational inertia about the link origin, ``m (|c|² 1 − c cᵀ)``, is moved to the known side and the
 fit repeated until ``c`` settles (an own rotational inertia of a small payload is below the noise
 of a short log and is not fitted).
@@ -79,6 +80,8 @@ def fit_payload(bare: Robot, q, qd, qdd, tau_controller) -> PayloadFit:
     """
     import pinocchio as pin
 
+    from ..energy.identify import bounded_lsq
+
     tau = np.asarray(tau_controller, float)
     dtau = (tau - dyn.gear_torques(bare, q, qd, qdd)).reshape(-1)
     Y10 = payload_regressor(bare, q, qd, qdd)
@@ -86,8 +89,10 @@ def fit_payload(bare: Robot, q, qd, qdd, tau_controller) -> PayloadFit:
     Y10, dtau = Y10[ok], dtau[ok]
     Y, Yi = Y10[:, :4], Y10[:, 4:]
     rot = np.zeros(6)  # the point mass's rotational inertia about the link origin
-    for _ in range(20):
-        coef, *_ = np.linalg.lstsq(Y, dtau - Yi @ rot, rcond=None)
+    names = ("m", "m c_x", "m c_y", "m c_z")
+    for _ in range(20):  # mass ≥ 0; a first moment the log does not determine is held at 0 (no payload)
+        fit = bounded_lsq(Y, dtau - Yi @ rot, names, [0.0, -np.inf, -np.inf, -np.inf], [np.inf] * 4, np.zeros(4))
+        coef = fit.value
         m0 = coef[0]
         if not m0 > 0:
             break
@@ -104,15 +109,19 @@ def fit_payload(bare: Robot, q, qd, qdd, tau_controller) -> PayloadFit:
     rms = float(np.sqrt(np.mean(r * r)))
     m = float(coef[0])
     n = int(np.asarray(q).shape[0])
+    if not fit.identified[0]:
+        return PayloadFit(0.0, (0.0, 0.0, 0.0), se, r2, rms, n, False, f"mass {dict(fit.not_identified)['m']}")
     if m < MIN_MASS_KG or se > MAX_MASS_REL_SE * m:
         why = (f"fitted mass {m:.3g} ± {se:.2g} kg: below {MIN_MASS_KG} kg or not determined "
                f"(relative error > {100 * MAX_MASS_REL_SE:.0f} %)")
         return PayloadFit(0.0, (0.0, 0.0, 0.0), se, r2, rms, n, False, why)
     c_joint = np.asarray(coef[1:4]) / m
     c_se = np.sqrt(np.maximum(np.diag(cov)[1:4], 0.0)) / m
-    notes = []
+    notes = [f"centre of mass: {n} {why}; set to 0" for n, why in fit.not_identified]
     for k, axis in enumerate("xyz"):
-        if c_se[k] > MAX_COM_SE_M:
+        if not fit.identified[k + 1]:
+            c_joint[k] = 0.0
+        elif c_se[k] > MAX_COM_SE_M:
             notes.append(f"centre of mass {axis} (link frame) not determined by the log: {c_joint[k]:+.3f} ± "
                          f"{c_se[k]:.3f} m (> {MAX_COM_SE_M} m); set to 0")
             c_joint[k] = 0.0
