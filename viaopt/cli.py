@@ -269,7 +269,12 @@ def validate(logs: Optional[list[Path]] = typer.Argument(None, help="UR RTDE log
         if json_out:
             return _emit(d)
         if "logs" in d:
-            return out_console.print(txt.validation_table(d["logs"], f"{rb.name}: energy"))
+            out_console.print(txt.validation_table(d["logs"], f"{rb.name}: energy"))
+            for r in d["logs"]:  # a fitted file knows its fitting log's speeds: say where it extrapolates
+                if r.get("covered_by_fit") is False:
+                    err.print(f"{Path(r['log']).name}: faster than the fitting log {d['fitted_on']} in "
+                              f"{', '.join(r['outside_fit'])} (the fit extrapolates there)", soft_wrap=True)
+            return
         err.print(txt.validation_line(d))
     _guard(body)
 

@@ -298,7 +298,13 @@ def identify_command(log: Path, base: Path | str | None, write: Path | None) -> 
 
 def validate_logs(robot, logs: list[Path], offset_s: float = 0.0) -> dict:
     """Validate on several RTDE logs (each holds both trajectory and power): one row per log and the
-    largest absolute energy error [%]."""
+    largest absolute energy error [%].
+
+    Each row also has the log's top joint speeds ``max_speed_rad_s`` ``{axis: rad/s}`` and, when
+    the robot file was written by ``viaopt identify`` (its header records the fitting log's top
+    speeds), ``covered_by_fit`` (no joint faster than :data:`COVERAGE_SLACK` × the fitting log's
+    plus :data:`COVERAGE_ABS_SLACK_RAD_S`) and ``outside_fit`` (the joints that are); both None
+    for another robot file.  ``fitted_on`` names the fitting log (or None)."""
     fitted = fitted_coverage(robot)
     rows = []
     for p in logs:
@@ -309,7 +315,7 @@ def validate_logs(robot, logs: list[Path], offset_s: float = 0.0) -> dict:
         row["max_speed_rad_s"] = top
         if fitted is not None:
             lim = fitted.get("max_speed_rad_s", {})
-            outside = [a for a, v in top.items() if a in lim and v > COVERAGE_SLACK * lim[a] + 1e-3]
+            outside = [a for a, v in top.items() if a in lim and v > COVERAGE_SLACK * lim[a] + COVERAGE_ABS_SLACK_RAD_S]
             row["covered_by_fit"], row["outside_fit"] = not outside, outside
         else:
             row["covered_by_fit"], row["outside_fit"] = None, None
@@ -455,8 +461,8 @@ def _fit_power_into(log: RtdeLog, robot, doc, out: LogIdentification, tag: str) 
     scale_fitted = "resistance_scale" in fit.identified
     if not scale_fitted:
         why = dict(fit.not_identified).get("resistance_scale", "")
-        out.kept.append(f"copper losses (winding resistances): {why}; kept the robot file's "
-                        f"({'on' if base_scale else 'off'}), the constant arm power absorbs their mean")
+        out.kept.append(f"copper losses (winding resistances) {why}; kept the robot file's "
+                        + ("resistances" if base_scale else "(none: the constant arm power absorbs their mean)"))
     en = doc["energy"]
     p_brk = robot.energy.P_brk_W
     if fit.P_const_W < p_brk:
@@ -514,8 +520,11 @@ def write_identified(ident: LogIdentification, target: Path, base_file: Path | s
 
 #: the machine-readable header line of a fitted file: the fitting log's top joint speeds [rad/s]
 COVERAGE_TAG = "viaopt-identify-coverage:"
-#: a held-out log is covered when no joint is faster than this factor × the fitting log's top speed [-]
+#: a held-out log is covered when no joint is faster than COVERAGE_SLACK × the fitting log's top speed
+#: plus COVERAGE_ABS_SLACK_RAD_S (a joint that stays below about 1 deg/s in both logs is at rest for
+#: the energy, whatever its noise) [-, rad/s]
 COVERAGE_SLACK = 1.05
+COVERAGE_ABS_SLACK_RAD_S = 0.02
 
 
 def fitted_coverage(robot) -> dict | None:

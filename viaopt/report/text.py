@@ -178,9 +178,20 @@ def identify_lines(d: dict) -> list[str]:
     for fr in d.get("friction") or []:
         if fr["identified"]:
             lines.append(f"{fr['axis']}: friction {fr['coulomb_Nm']:.4g} N·m + {fr['viscous_Nms']:.4g} N·m·s/rad "
-                         f"(motor side), R² {fr['r2']:.2f}, {fr['samples']} samples")
+                         f"(motor side), R² {fr['r2']:.2f}, {fr['samples']} samples"
+                         + (f", |q̇| {fr['speed_range_rad_s'][0]:.3f}–{fr['speed_range_rad_s'][1]:.3f} rad/s"
+                            if fr.get("speed_range_rad_s") else ""))
     lines += [f"warning: {w}" for w in d.get("warnings", [])]
     lines += [f"not determined: {k}" for k in d.get("kept", [])]
+    cov = d.get("coverage")
+    if cov:
+        lines.append(f"fitted on {cov['samples']} samples over {cov['duration_s']:.1f} s, "
+                     f"{100 * cov['rest_fraction']:.0f} % at rest; per axis |q̇| [rad/s] and torque [N·m]:")
+        lines += [f"  {a['axis']}: |q̇| {a['speed_range_rad_s'][0]:.3f}–{a['speed_range_rad_s'][1]:.3f}, "
+                  f"τ {a['torque_range_Nm'][0]:+.2f}…{a['torque_range_Nm'][1]:+.2f}" for a in cov["axes"]]
+        target = d.get("written") or "FITTED.toml"
+        lines.append(f"next: validate on held-out logs (not this one): viaopt validate OTHER.csv … --robot-file "
+                     f"{target}; a log faster than these speeds is outside the fit (validate says which)")
     return lines
 
 
