@@ -19,3 +19,9 @@ class LimitError(InputError):
 
 class PlanningError(ViaoptError):
     """A motion cannot be planned within the robot's limits (e.g. static torque too high)."""
+
+
+class ProfileLimitError(PlanningError):
+    """A motion profile's distance or limit is no usable number after the overrides and the normalization
+    (zero, subnormal, overflowing or NaN), or the profile would last longer than any plan: the message
+    names the axis (when the caller knows it) and the limit."""

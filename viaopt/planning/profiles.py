@@ -17,6 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _native
+from ..errors import ProfileLimitError
+
+#: accepted magnitudes of a profile's distance and limits (in the caller's units): inside them the
+#: closed form's powers and quotients (A³/J², V J, distance/V) neither overflow nor underflow
+LIMIT_RANGE = (1e-60, 1e60)
+#: longest profile [s] built (the phase states hold T³): far beyond any plan (the planner caps at 3600 s)
+MAX_PROFILE_S = 1e12
 
 _SIGNS = np.array([1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0])
 
@@ -182,27 +189,37 @@ def _phase_polynomials(rows, tc):
     return pp, vv, aa
 
 
-def double_s(distance: float, V: float, A: float, J: float) -> Profile:
+def double_s(distance: float, V: float, A: float, J: float, axis: str | None = None) -> Profile:
     """Time-optimal rest-to-rest jerk-limited profile over ``distance`` with limits V, A, J (> 0).
 
     Closed form (Biagiotti & Melchiorri 2008, eq. 3.30 ff., q̇0 = q̇1 = 0):
     the velocity limit is reached when ``distance ≥ V (T_j + V/A)``-type conditions hold,
     otherwise the cruise phase vanishes; the acceleration limit is reached when
     ``distance ≥ 2 A³/J²``.
+
+    Raises
+    ------
+    ProfileLimitError
+        A distance or limit outside :data:`LIMIT_RANGE` (zero, subnormal, infinite, NaN), or a profile
+        longer than :data:`MAX_PROFILE_S`; the message names ``axis`` when given (``"A3"``).
     """
-    Tj, Tc, Tv, a_peak, v_peak = double_s_phases(distance, V, A, J)
+    Tj, Tc, Tv, a_peak, v_peak = double_s_phases(distance, V, A, J, axis)
     d = np.array([Tj, Tc, Tj, Tv, Tj, Tc, Tj])
     return Profile(distance=float(distance), durations=d, jerk=float(J), v_peak=float(v_peak),
                    a_peak=float(a_peak), limits=(float(V), float(A), float(J)))
 
 
-def double_s_phases(distance: float, V: float, A: float, J: float) -> tuple[float, float, float, float, float]:
+def double_s_phases(distance: float, V: float, A: float, J: float,
+                    axis: str | None = None) -> tuple[float, float, float, float, float]:
     """The closed form of :func:`double_s` without building a :class:`Profile` (for root finding).
 
     Parameters
     ----------
     distance, V, A, J : float
-        Distance and limits as for :func:`double_s` (> 0).
+        Distance and limits as for :func:`double_s`, each in :data:`LIMIT_RANGE` (units of the caller's:
+        the planner's path parameter gives 1, 1/s, 1/s², 1/s³).
+    axis : str, optional
+        The axis the profile is for, named in an error.
 
     Returns
     -------
@@ -210,9 +227,15 @@ def double_s_phases(distance: float, V: float, A: float, J: float) -> tuple[floa
         Jerk-phase, constant-acceleration and cruise durations [s] (the seven phases are
         ``[Tj, Tc, Tj, Tv, Tj, Tc, Tj]``, total ``double_s_duration``), peak acceleration and
         velocity.
+
+    Raises
+    ------
+    ProfileLimitError
+        As :func:`double_s`.
     """
-    if not (distance > 0 and V > 0 and A > 0 and J > 0):
-        raise ValueError(f"double_s needs positive distance and limits, got {distance}, {V}, {A}, {J}")
+    lo, hi = LIMIT_RANGE
+    if not (lo <= distance <= hi and lo <= V <= hi and lo <= A <= hi and lo <= J <= hi):
+        raise _limit_error(distance, V, A, J, axis)
     # acceleration phase that reaches V
     if V * J >= A * A:
         Tj = A / J
@@ -232,7 +255,28 @@ def double_s_phases(distance: float, V: float, A: float, J: float) -> tuple[floa
     a_peak = J * Tj
     v_peak = a_peak * (Ta - Tj)
     Tc = max(Ta - 2 * Tj, 0.0)
+    if not Tj + Tc + Tj + Tv + Tj + Tc + Tj <= MAX_PROFILE_S:
+        where = f"axis {axis}: " if axis else ""
+        raise ProfileLimitError(
+            f"{where}a profile over {distance:g} with limits V = {V:g}, A = {A:g}, J = {J:g} would last "
+            f"{Tj + Tc + Tj + Tv + Tj + Tc + Tj:.4g} s, more than {MAX_PROFILE_S:g} s: check the robot's "
+            "velocity, acceleration and jerk limits and $VEL_AXIS/$ACC_AXIS")
     return Tj, Tc, Tv, a_peak, v_peak
+
+
+def _limit_error(distance: float, V: float, A: float, J: float, axis: str | None) -> ProfileLimitError:
+    """The error for a distance or limit outside :data:`LIMIT_RANGE`, naming the first such and the axis."""
+    lo, hi = LIMIT_RANGE
+    named = (("distance", "", distance), ("velocity limit V", "1/s", V), ("acceleration limit A", "1/s^2", A),
+             ("jerk limit J", "1/s^3", J))
+    name, unit, x = next(c for c in named if not lo <= c[2] <= hi)
+    x = float(x)
+    kind = "NaN" if x != x else "zero" if x == 0 else "negative" if x < 0 else "too small" if x < lo else "too large"
+    where = f"axis {axis}: " if axis else ""
+    per = f" [{unit} of the travelled distance]" if unit else ""
+    return ProfileLimitError(
+        f"{where}motion profile {name} = {x!r}{per} is {kind} after the overrides and the normalization: a "
+        f"profile needs {lo:g} to {hi:g} (check the robot's limits, $VEL_AXIS/$ACC_AXIS and the distance)")
 
 
 def double_s_duration(distance: float, V: float, A: float, J: float) -> float:
@@ -329,7 +373,7 @@ class TimeSyncProfile:
 
 def time_synchronized(V, A, J, moving) -> TimeSyncProfile:
     """Time-synchronized profiles for per-axis normalized limits V, A, J (arrays, 1/s^k)."""
-    own = [double_s(1.0, V[i], A[i], J[i]) if moving[i] else None for i in range(len(V))]
+    own = [double_s(1.0, V[i], A[i], J[i], f"A{i + 1}") if moving[i] else None for i in range(len(V))]
     T = max(p.duration for p in own if p is not None)
     lead = int(np.argmax([p.duration if p is not None else -1.0 for p in own]))
     out = []
@@ -338,7 +382,7 @@ def time_synchronized(V, A, J, moving) -> TimeSyncProfile:
             out.append(p)
             continue
         vi = _velocity_for_duration(T, float(A[i]), float(J[i]), float(V[i]))
-        out.append(double_s(1.0, vi, A[i], J[i]))
+        out.append(double_s(1.0, vi, A[i], J[i], f"A{i + 1}"))
     return TimeSyncProfile(tuple(out), lead)
 
 
