@@ -12,6 +12,8 @@ says so in the key name (``*_deg``, ``*_deg_s``...).
 from __future__ import annotations
 
 import math
+import re
+import sys
 import threading
 import tomllib
 from dataclasses import dataclass, field
@@ -420,15 +422,22 @@ class Robot:
 class _Reader:
     """Typed access to a TOML table with errors that name file and key."""
 
-    def __init__(self, path: str, table: dict, prefix: str = ""):
+    def __init__(self, path: str, table: dict, prefix: str = "", lines: dict[str, int] | None = None):
         self.path, self.table, self.prefix = path, table, prefix
+        self.lines = lines if lines is not None else {}
 
     def _key(self, k: str) -> str:
         return f"{self.prefix}{k}"
 
+    def child(self, table: dict, prefix: str) -> "_Reader":
+        """A reader of ``table`` (found at ``prefix``) that shares this one's file and line map."""
+        return _Reader(self.path, table, prefix, self.lines)
+
     def fail(self, key: str, msg: str) -> RobotFileError:
         sep = " " if msg.startswith("= ") else ": "
-        return RobotFileError(f"{self.path}: {self._key(key)}{sep}{msg}")
+        line = _line_of(self.lines, self._key(key))
+        where = f" (line {line})" if line is not None else ""
+        return RobotFileError(f"{self.path}: {self._key(key)}{sep}{msg}{where}")
 
     def has(self, key: str) -> bool:
         return key in self.table
@@ -441,7 +450,7 @@ class _Reader:
         v = self.table[key]
         if not isinstance(v, dict):
             raise self.fail(key, f"expected a table, got {v!r}")
-        return _Reader(self.path, v, f"{self._key(key)}.")
+        return self.child(v, f"{self._key(key)}.")
 
     def str(self, key: str, default: str | None = None) -> str:
         if key not in self.table:
@@ -462,7 +471,10 @@ class _Reader:
         v = self.table[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise self.fail(key, f"expected a number, got {v!r}")
-        v = float(v)
+        try:
+            v = float(v)
+        except OverflowError:  # a TOML integer beyond the float range
+            raise self.fail(key, f"= {_huge(v)}: must be finite") from None
         if not math.isfinite(v):
             raise self.fail(key, f"= {v}: must be finite")
         if positive and v <= 0:
@@ -485,10 +497,69 @@ class _Reader:
             raise self.fail(key, f"expected a list of {n} numbers, got {v!r}")
         out = []
         for x in v:
-            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(float(x)):
-                raise self.fail(key, f"expected finite numbers, got {x!r}")
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not (-1e308 <= x <= 1e308):
+                raise self.fail(key, f"expected finite numbers, got {_huge(x) if isinstance(x, int) else repr(x)}")
             out.append(float(x))
         return tuple(out)
+
+    def qty(self, key: str, default: float | None = None, *, sane: tuple[float, float], unit: str, what: str,
+            scale: float = 1.0, zero: bool = False, signed: bool = False) -> float:
+        """A physical quantity in SI: the file's number times ``scale``, checked after that conversion.
+
+        Parameters
+        ----------
+        key : str
+            The key in this table; its name states the file's unit.
+        default : float, optional
+            Value in the file's unit when the key is absent (absent and no default: an error).
+        sane : (float, float)
+            Accepted magnitudes ``[lo, hi]`` in the file's unit: physically sane bounds, chosen so
+            that the products, reciprocals and powers of the planner and the energy model cannot
+            overflow, underflow to 0 or give NaN.
+        unit : str
+            The file's unit, for the message (``deg/s^3``, ``N*m``...).
+        what : str
+            What the value is (``A1 max_jerk``), for the message.
+        scale : float
+            File unit → SI factor (``pi/180`` for degrees).
+        zero : bool
+            0 is allowed (the quantity is off or absent); otherwise it must be > 0 unless ``signed``.
+        signed : bool
+            Either sign allowed; the magnitude is bounded by ``sane[1]`` only (and 0 is allowed).
+
+        Returns
+        -------
+        float
+            The value in SI units.
+
+        Raises
+        ------
+        RobotFileError
+            Naming the file, the key, the value with its unit, the bound and the line.
+        """
+        v = self.num(key, default, positive=not (zero or signed), nonneg=zero and not signed)
+        si = v * scale
+        si_unit = unit.replace("deg", "rad") if scale != 1.0 else unit
+        conv = f"; {si:g} {si_unit} after conversion to SI" if scale != 1.0 else ""
+        lo, hi = sane
+        if signed:
+            rng = f"accepted: -{hi:g} to {hi:g} {unit}"
+        else:
+            rng = f"accepted: {'0 or ' if zero else ''}{lo:g} to {hi:g} {unit}"
+        if abs(v) > hi:
+            raise self.fail(key, f"= {v!r} {unit}: {what} is above {hi:g} {unit} ({rng}{conv})")
+        if not signed and not (zero and v == 0.0) and v < lo:
+            raise self.fail(key, f"= {v!r} {unit}: {what} is below {lo:g} {unit} ({rng}{conv})")
+        if not math.isfinite(si) or (v != 0.0 and abs(si) < sys.float_info.min):
+            raise self.fail(key, f"= {v!r} {unit}: {what} is {si!r} {si_unit} after conversion to SI, "
+                                 "which underflows: not a usable value (write 0)")
+        return si
+
+
+def _huge(v: int) -> str:
+    """A short text for an integer too large for a float: its sign and its number of digits."""
+    digits = v.bit_length() * math.log10(2)
+    return f"{'a negative' if v < 0 else 'an'} integer of about {digits:.0f} digits (beyond ±1e308)"
 
 
 def _bool(r: _Reader, key: str, default: bool = False) -> bool:
@@ -532,14 +603,80 @@ def load_robot(name: str | None = None, *, robot_file: str | Path | None = None,
         robot_file = DATA_DIR / BUILTIN[key]
     path = Path(robot_file)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except OSError as e:
         raise RobotFileError(f"{path}: cannot read robot file: {e.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = raw.count(b"\n", 0, e.start) + 1
+        col = e.start - (raw.rfind(b"\n", 0, e.start) + 1) + 1
+        raise RobotFileError(f"{path}:{line}:{col}: byte 0x{raw[e.start]:02x} is not UTF-8: a robot file is "
+                             "TOML, which is UTF-8 (save it as UTF-8)") from None
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise RobotFileError(f"{path}: invalid TOML: {e}") from None
-    return robot_from_dict(doc, path, payload_kg=payload_kg)
+    except ValueError as e:  # tomllib's int() of a literal over Python's 4300 digits
+        raise RobotFileError(f"{path}: invalid TOML: a number literal too long to read ({e})") from None
+    return robot_from_dict(doc, path, payload_kg=payload_kg, text=text)
+
+
+_HEADER_RE = re.compile(r"^\s*(\[\[?)\s*([A-Za-z0-9_\-]+(?:\s*\.\s*[A-Za-z0-9_\-]+)*)\s*\]")
+_KEY_RE = re.compile(r"^\s*([A-Za-z0-9_\-]+(?:\s*\.\s*[A-Za-z0-9_\-]+)*)\s*=")
+
+
+def _key_lines(text: str) -> dict[str, int]:
+    """Line numbers (1-based) of a TOML text's keys, named as the robot-file errors name them
+    (``energy.P_brk_W``, ``axes[2].gear_ratio``, ``axes[0].friction[1].coulomb_Nm``); tomllib gives none.
+
+    A light scan of table headers and ``key =`` lines (multi-line strings skipped), enough to point
+    at a value: a key it does not find is reported without a line.
+    """
+    out: dict[str, int] = {}
+    counts: dict[str, int] = {}
+    prefix, in_string = "", None
+    for n, line in enumerate(text.splitlines(), 1):
+        if in_string is not None:
+            if line.count(in_string) % 2 == 1:
+                in_string = None
+            continue
+        h = _HEADER_RE.match(line)
+        if h is not None:
+            parts = [x.strip() for x in h.group(2).split(".")]
+            path = ""
+            for part in parts[:-1]:
+                path += part
+                if path in counts:
+                    path += f"[{counts[path] - 1}]"
+                path += "."
+            name = path + parts[-1]
+            out.setdefault(name, n)
+            if h.group(1) == "[[":
+                counts[name] = counts.get(name, 0) + 1
+                name = f"{name}[{counts[name] - 1}]"
+                out.setdefault(name, n)
+            prefix = name + "."
+            continue
+        k = _KEY_RE.match(line)
+        if k is not None:
+            out.setdefault(prefix + re.sub(r"\s+", "", k.group(1)), n)
+        for q in ('"""', "'''"):
+            if line.count(q) % 2 == 1:
+                in_string = q
+                break
+    return out
+
+
+def _line_of(lines: dict[str, int], key: str) -> int | None:
+    """The line of ``key`` (``axes[0].friction[1].coulomb_Nm``) or of the nearest enclosing key that
+    ``lines`` (from :func:`_key_lines`) holds: an inline table's values are on its key's line."""
+    while key:
+        if key in lines:
+            return lines[key]
+        cut = max(key.rfind("."), key.rfind("["))
+        key = key[:cut] if cut > 0 else ""
+    return None
 
 
 def _urdf_path(r: _Reader, base: Path) -> Path:
@@ -615,17 +752,126 @@ def _check_keys(p: str, table, schema: str, where: str) -> None:
                 _check_keys(p, sub, child, f"{where}{key}.")
 
 
-def robot_from_dict(doc: dict, path: Path, *, payload_kg: float | None = None) -> Robot:
+# Accepted magnitudes of the drive file's quantities, in the file's units (the key names'): physically
+# sane bounds, generous for every industrial and collaborative robot, and tight enough that the
+# planner's and the energy model's products, reciprocals and powers of them (jerk², A³/J², the
+# normalized limits over a 1e-9 rad motion, 3600 s holds at the constant powers) stay finite and
+# nonzero.  A value outside is an error naming the file, the key, the value, the bound and the line.
+SANE = {
+    "offset_deg": (0.0, 360.0, "deg"),
+    "min_deg": (0.0, 36000.0, "deg"),
+    "max_deg": (0.0, 36000.0, "deg"),
+    "max_velocity_deg_s": (1e-3, 1e5, "deg/s"),
+    "max_acceleration_deg_s2": (1e-3, 1e7, "deg/s^2"),
+    "max_jerk_deg_s3": (1e-3, 1e10, "deg/s^3"),
+    "gear_ratio": (1e-3, 1e5, "-"),
+    "rotor_inertia_kgm2": (1e-12, 1e3, "kg*m^2"),
+    "max_motor_torque_Nm": (1e-6, 1e6, "N*m"),
+    "max_gear_torque_Nm": (1e-6, 1e8, "N*m"),
+    "temperature_C": (0.0, 1000.0, "degC"),
+    "coulomb_Nm": (1e-12, 1e5, "N*m"),
+    "viscous_Nms": (1e-15, 1e5, "N*m*s/rad"),
+    "torque_constant_Nm_per_A": (1e-6, 1e4, "N*m/A"),
+    "winding_resistance_ohm": (1e-9, 1e6, "ohm"),
+    "mass_kg": (1e-6, 1e5, "kg"),
+    "com_m": (0.0, 100.0, "m"),
+    "box_m": (0.0, 100.0, "m"),
+    "inertia_kgm2": (0.0, 1e6, "kg*m^2"),
+    "gravity_m_s2": (0.0, 1000.0, "m/s^2"),
+    "P_l_grid_W": (1e-6, 1e6, "W"),
+    "P_l_DC_W": (1e-6, 1e6, "W"),
+    "P_brk_W": (1e-6, 1e6, "W"),
+    "dc_capacitance_F": (1e-12, 1e3, "F"),
+    "dc_voltage_V": (1e-3, 1e5, "V"),
+    "dc_voltage_max_V": (1e-3, 1e5, "V"),
+    "pivot_m": (0.0, 100.0, "m"),
+    "attach_radius_m": (1e-6, 100.0, "m"),
+    "attach_angle_deg": (0.0, 360.0, "deg"),
+    "s0_m": (1e-6, 100.0, "m"),
+    "F0_N": (1e-6, 1e8, "N"),
+    "k_N_per_m": (0.0, 1e9, "N/m"),
+}
+_DEG = math.pi / 180.0
+
+
+def _q(r: "_Reader", key: str, default: float | None = None, *, what: str, deg: bool = False, zero: bool = False,
+       signed: bool = False) -> float:
+    """``r.qty`` of ``key`` with its :data:`SANE` bounds and unit, in SI (rad for a ``*_deg*`` key)."""
+    lo, hi, unit = SANE[key]
+    return r.qty(key, default, sane=(lo, hi), unit=unit, what=what, scale=_DEG if deg else 1.0, zero=zero,
+                 signed=signed)
+
+
+def _vq(r: "_Reader", key: str, n: int, default: list | None = None, *, what: str,
+        nonneg: bool = False) -> tuple[float, ...]:
+    """``r.vec`` of ``key`` with every component within its :data:`SANE` magnitude (and >= 0 if ``nonneg``)."""
+    _, hi, unit = SANE[key]
+    v = r.vec(key, n, default)
+    for k, x in enumerate(v):
+        if nonneg and x < 0:
+            raise r.fail(key, f"= {list(v)}: {what} component {k + 1} = {x:g} {unit}: must be >= 0")
+        if abs(x) > hi:
+            raise r.fail(key, f"= {list(v)}: {what} component {k + 1} = {x!r} {unit} is above {hi:g} {unit} in "
+                              f"magnitude (accepted: {'0' if nonneg else f'-{hi:g}'} to {hi:g} {unit})")
+        if x != 0.0 and abs(x) < sys.float_info.min:
+            raise r.fail(key, f"= {list(v)}: {what} component {k + 1} = {x!r} {unit} is subnormal: not a usable "
+                              "value (write 0)")
+    return v
+
+
+def _table(r: "_Reader", key: str, item, prefix: str) -> "_Reader":
+    """A reader of the array element ``item`` of ``key`` (an error naming it unless it is a table)."""
+    if not isinstance(item, dict):
+        raise r.fail(key, f"expected a list of tables, got an element {item!r}")
+    return r.child(item, prefix)
+
+
+def _shortest_rod(cb: Counterbalance, q_min: float, q_max: float) -> float:
+    """The counterbalance's shortest cylinder length [m] for its axis in [q_min, q_max] [rad].
+
+    The attachment runs on a circle of radius ``r`` about the axis at angle ``th = -q + attach_angle``;
+    the length is smallest, ``|‖pivot‖ − r|``, where ``th`` points at the pivot, else at an end of the range.
+    """
+    ends = float(cb.length(np.array([q_min, q_max]))[0].min())
+    th_lo, th_hi = -q_max + cb.attach_angle_rad, -q_min + cb.attach_angle_rad
+    phi = math.atan2(cb.pivot_m[1], cb.pivot_m[0])
+    phi += 2.0 * math.pi * math.ceil((th_lo - phi) / (2.0 * math.pi))
+    if phi <= th_hi:
+        return min(ends, abs(math.hypot(*cb.pivot_m) - cb.attach_radius_m))
+    return ends
+
+
+def _friction_set(f: "_Reader", axis: str, temperature_C: float | None) -> FrictionSet:
+    """One friction set of ``axis`` read from ``f`` (``temperature_C`` [°C] its default, None: required)."""
+    t = f.num("temperature_C", temperature_C, lo=-273.15, hi=SANE["temperature_C"][1])
+    return FrictionSet(t, _q(f, "coulomb_Nm", what=f"{axis} Coulomb friction", zero=True),
+                       _q(f, "viscous_Nms", what=f"{axis} viscous friction", zero=True))
+
+
+def robot_from_dict(doc: dict, path: Path, *, payload_kg: float | None = None, text: str | None = None) -> Robot:
     """Build a :class:`Robot` from a parsed drive file; every bad field raises with its key.
 
     An unknown key (a typo such as ``gear_ration``) raises :class:`RobotFileError` naming the file,
-    the key and the closest valid name.
+    the key and the closest valid name.  Every number is checked after its conversion to SI against
+    the physically sane bounds of :data:`SANE` (finite, > 0 where required, neither overflowing nor
+    underflowing in the planner's and the energy model's arithmetic).
+
+    Parameters
+    ----------
+    doc : dict
+        The parsed drive file (as from ``tomllib``).
+    path : Path
+        The file (its URDF path is relative to it; named in every error).
+    payload_kg : float, optional
+        Override the payload mass [kg].
+    text : str, optional
+        The file's text: errors then also give the line of the key.
     """
     import pinocchio as pin
 
     p = str(path)
     _check_keys(p, doc, "", "")
-    root = _Reader(p, doc)
+    root = _Reader(p, doc, "", _key_lines(text) if text is not None else {})
     rr = root.sub("robot")
     name = rr.str("name")
     urdf = _urdf_path(rr, path)
@@ -636,7 +882,7 @@ def robot_from_dict(doc: dict, path: Path, *, payload_kg: float | None = None) -
     tcp = rr.str("tcp_frame", "flange")
     if not model.existFrame(tcp):
         raise rr.fail("tcp_frame", f"frame {tcp!r} not in {urdf.name}")
-    g = rr.vec("gravity_m_s2", 3, [0.0, 0.0, -9.81])
+    g = _vq(rr, "gravity_m_s2", 3, [0.0, 0.0, -9.81], what="gravity")
     model.gravity.linear = np.array(g)
 
     axes_raw = doc.get("axes")
@@ -647,7 +893,7 @@ def robot_from_dict(doc: dict, path: Path, *, payload_kg: float | None = None) -
     axes = []
     seen = set()
     for i, araw in enumerate(axes_raw):
-        a = _Reader(p, araw, f"axes[{i}].")
+        a = _table(root, "axes", araw, f"axes[{i}].")
         aname = a.str("name", f"A{i + 1}")
         joint = a.str("joint")
         if not model.existJointName(joint):
@@ -662,48 +908,45 @@ def robot_from_dict(doc: dict, path: Path, *, payload_kg: float | None = None) -
         sign = a.num("sign", 1.0)
         if sign not in (1.0, -1.0):
             raise a.fail("sign", f"= {sign:g}: must be 1 or -1")
-        fr = []
         fsets = araw.get("friction")
         if fsets is None:
-            fr.append(FrictionSet(a.num("temperature_C", 60.0), a.num("coulomb_Nm", nonneg=True),
-                                  a.num("viscous_Nms", nonneg=True)))
+            fr = [_friction_set(a, aname, 60.0)]
         else:
             if not isinstance(fsets, list) or not fsets:
                 raise a.fail("friction", "expected a list of {temperature_C, coulomb_Nm, viscous_Nms} tables")
-            for k, fraw in enumerate(fsets):
-                f = _Reader(p, fraw, f"axes[{i}].friction[{k}].")
-                fr.append(FrictionSet(f.num("temperature_C"), f.num("coulomb_Nm", nonneg=True),
-                                      f.num("viscous_Nms", nonneg=True)))
-        lo = math.radians(a.num("min_deg"))
-        hi = math.radians(a.num("max_deg"))
+            fr = [_friction_set(_table(a, "friction", fraw, f"axes[{i}].friction[{k}]."), aname, None)
+                  for k, fraw in enumerate(fsets)]
+        lo = _q(a, "min_deg", what=f"{aname} lower limit", deg=True, signed=True)
+        hi = _q(a, "max_deg", what=f"{aname} upper limit", deg=True, signed=True)
         if not lo < hi:
             raise a.fail("max_deg", f"= {math.degrees(hi):g}: must be > min_deg = {math.degrees(lo):g}")
         axes.append(Axis(
-            name=aname, joint=joint, sign=sign, offset_rad=math.radians(a.num("offset_deg", 0.0)),
-            gear_ratio=a.num("gear_ratio", positive=True),
-            rotor_inertia_kgm2=a.num("rotor_inertia_kgm2", nonneg=True),
-            max_motor_torque_Nm=a.num("max_motor_torque_Nm", positive=True),
-            max_gear_torque_Nm=a.num("max_gear_torque_Nm", positive=True),
+            name=aname, joint=joint, sign=sign,
+            offset_rad=_q(a, "offset_deg", 0.0, what=f"{aname} offset", deg=True, signed=True),
+            gear_ratio=_q(a, "gear_ratio", what=f"{aname} gear ratio"),
+            rotor_inertia_kgm2=_q(a, "rotor_inertia_kgm2", what=f"{aname} rotor inertia", zero=True),
+            max_motor_torque_Nm=_q(a, "max_motor_torque_Nm", what=f"{aname} max_motor_torque"),
+            max_gear_torque_Nm=_q(a, "max_gear_torque_Nm", what=f"{aname} max_gear_torque"),
             friction=tuple(fr), min_rad=lo, max_rad=hi,
-            max_velocity=math.radians(a.num("max_velocity_deg_s", positive=True)),
-            max_acceleration=math.radians(a.num("max_acceleration_deg_s2", positive=True)),
-            max_jerk=math.radians(a.num("max_jerk_deg_s3", positive=True)),
-            torque_constant_Nm_per_A=a.num("torque_constant_Nm_per_A", 0.0, nonneg=True),
-            winding_resistance_ohm=a.num("winding_resistance_ohm", 0.0, nonneg=True),
+            max_velocity=_q(a, "max_velocity_deg_s", what=f"{aname} max_velocity", deg=True),
+            max_acceleration=_q(a, "max_acceleration_deg_s2", what=f"{aname} max_acceleration", deg=True),
+            max_jerk=_q(a, "max_jerk_deg_s3", what=f"{aname} max_jerk", deg=True),
+            torque_constant_Nm_per_A=_q(a, "torque_constant_Nm_per_A", 0.0, what=f"{aname} torque constant",
+                                        zero=True),
+            winding_resistance_ohm=_q(a, "winding_resistance_ohm", 0.0, what=f"{aname} winding resistance",
+                                      zero=True),
         ))
 
     pl = root.sub("payload", required=False)
     if pl is None:
         payload = Payload(0.0, (0.0, 0.0, 0.0), ((0.0,) * 3,) * 3)
     else:
-        m = pl.num("mass_kg", nonneg=True)
-        com = pl.vec("com_m", 3, [0.0, 0.0, 0.0])
+        m = _q(pl, "mass_kg", what="payload mass", zero=True)
+        com = _vq(pl, "com_m", 3, [0.0, 0.0, 0.0], what="payload centre of mass")
         if pl.has("inertia_kgm2"):
-            ixx, iyy, izz, ixy, ixz, iyz = pl.vec("inertia_kgm2", 6)
+            ixx, iyy, izz, ixy, ixz, iyz = _vq(pl, "inertia_kgm2", 6, what="payload inertia")
         elif pl.has("box_m"):
-            bx, by, bz = pl.vec("box_m", 3)
-            if min(bx, by, bz) < 0:
-                raise pl.fail("box_m", "sizes must be >= 0")
+            bx, by, bz = _vq(pl, "box_m", 3, what="payload block edge", nonneg=True)
             ixx, iyy, izz = m * (by**2 + bz**2) / 12, m * (bx**2 + bz**2) / 12, m * (bx**2 + by**2) / 12
             ixy = ixz = iyz = 0.0
         else:
@@ -718,13 +961,14 @@ def robot_from_dict(doc: dict, path: Path, *, payload_kg: float | None = None) -
 
     en = root.sub("energy")
     energy = EnergyParams(
-        P_l_grid_W=en.num("P_l_grid_W", nonneg=True), P_l_DC_W=en.num("P_l_DC_W", nonneg=True),
-        P_brk_W=en.num("P_brk_W", nonneg=True),
+        P_l_grid_W=_q(en, "P_l_grid_W", what="constant grid-side losses", zero=True),
+        P_l_DC_W=_q(en, "P_l_DC_W", what="constant DC-bus losses", zero=True),
+        P_brk_W=_q(en, "P_brk_W", what="brake power", zero=True),
         recuperation_efficiency=en.num("recuperation_efficiency", 0.0, lo=0.0, hi=1.0),
         copper_losses=_bool(en, "copper_losses"),
-        dc_capacitance_F=en.num("dc_capacitance_F", 0.0, nonneg=True),
-        dc_voltage_V=en.num("dc_voltage_V", 560.0, positive=True),
-        dc_voltage_max_V=en.num("dc_voltage_max_V", 760.0, positive=True),
+        dc_capacitance_F=_q(en, "dc_capacitance_F", 0.0, what="DC-link capacitance", zero=True),
+        dc_voltage_V=_q(en, "dc_voltage_V", 560.0, what="DC-link voltage"),
+        dc_voltage_max_V=_q(en, "dc_voltage_max_V", 760.0, what="brake-chopper voltage"),
         side=en.str("side", "grid"),
     )
     if energy.side not in ("grid", "arm"):
@@ -743,13 +987,21 @@ def robot_from_dict(doc: dict, path: Path, *, payload_kg: float | None = None) -
     cb = None
     cr = root.sub("counterbalance", required=False)
     if cr is not None:
-        ax = int(cr.num("axis", lo=1, hi=len(axes))) - 1
-        piv = cr.vec("pivot_m", 2)
-        ra = cr.num("attach_radius_m", positive=True)
-        ang = math.radians(cr.num("attach_angle_deg"))
-        s0 = cr.num("s0_m", 0.0, nonneg=True)
-        cb = Counterbalance(ax, (piv[0], piv[1]), ra, ang, cr.num("F0_N", nonneg=True),
-                            cr.num("k_N_per_m", 0.0), s0)
+        axv = cr.num("axis", lo=1, hi=len(axes))
+        if axv != int(axv):
+            raise cr.fail("axis", f"= {axv:g}: must be an axis number 1..{len(axes)}")
+        ax = int(axv) - 1
+        piv = _vq(cr, "pivot_m", 2, what="counterbalance pivot")
+        ra = _q(cr, "attach_radius_m", what="counterbalance attachment radius")
+        ang = _q(cr, "attach_angle_deg", what="counterbalance attachment angle", deg=True, signed=True)
+        s0 = _q(cr, "s0_m", 0.0, what="counterbalance reference length", zero=True)
+        cb = Counterbalance(ax, (piv[0], piv[1]), ra, ang, _q(cr, "F0_N", what="counterbalance force", zero=True),
+                            _q(cr, "k_N_per_m", 0.0, what="counterbalance stiffness", signed=True), s0)
+        # the rod's length over the balanced axis' whole range: zero would make its torque arm 0/0
+        s_min = _shortest_rod(cb, axes[ax].min_rad, axes[ax].max_rad)
+        if not s_min >= 1e-6:
+            raise cr.fail("pivot_m", f"= {list(piv)}: the cylinder length reaches {s_min:g} m within "
+                                     f"{axes[ax].name}'s range (pivot on the attachment circle): must stay > 1e-6 m")
         if s0 == 0.0:  # default reference length: the length at the balanced axis' zero
             cb = Counterbalance(ax, cb.pivot_m, ra, ang, cb.F0_N, cb.k_N_per_m,
                                 float(cb.length(np.array(0.0))[0]))
