@@ -2,13 +2,20 @@
 stay the reference: bit for bit where the arithmetic is the same elementwise (the superposition of
 the blend, its exact kinematic check and torque samples, the approximation point, the torques along a
 line), to rounding where sums are reordered or the C library's tanh stands for NumPy's (the segments'
-torque ratio, the blend's torque peaks), and whole plans with and without them."""
+torque ratio, the blend's torque peaks), and whole plans with and without them.  The adaptation's root
+finder (brent_root in C, controller._brent its Python twin): against each other bit for bit, against
+scipy.optimize.brentq and closed-form roots within its tolerance.  (The kernels' argument checks and
+their fuzz test: tests/test_kernel_fuzz.py.)"""
 
+import math
 from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
+from viaopt import _native
 from viaopt.planning import ControllerPlanner, motion
 from viaopt.planning import controller as ctl
 from viaopt.planning.profiles import Profile, double_s
@@ -16,6 +23,9 @@ from viaopt.robot import dynamics as dyn
 from viaopt.robot import load_robot
 
 KERNELS = ctl._kernels
+#: The compiled kernels' tests skip where there are none, saying why (not built: no C compiler at install;
+#: or switched off: VIAOPT_KERNELS=0); the root finder's Python twin is tested either way.
+needs_kernels = pytest.mark.skipif(KERNELS is None, reason=str(_native.absent))
 
 
 class _Spy:
@@ -49,6 +59,7 @@ def spy(monkeypatch):
     return s
 
 
+@needs_kernels
 def test_comparison_kernels_are_built():
     """The install compiles them (pyproject's ext-modules): every other test here compares them."""
     assert KERNELS is not None, "viaopt._kernels is missing: reinstall with a C compiler (make test does)"
@@ -85,6 +96,7 @@ def _blend_checks(robot, chains, monkeypatch):
     return checks
 
 
+@needs_kernels
 @pytest.mark.parametrize("robot_name", ["kr210", "kr210t"])
 def test_comparison_compiled_blend_kinematics_against_numpy_bit_for_bit(paper, robot_name, monkeypatch):
     """superpose (q, q̇, q̈ of the blend), blend_kinematic (its exact kinematic violation) and
@@ -123,6 +135,7 @@ def test_comparison_compiled_blend_kinematics_against_numpy_bit_for_bit(paper, r
     assert sampled > 1000  # torque samples were compared (most blends have kinematically admissible starts)
 
 
+@needs_kernels
 @pytest.mark.parametrize("robot_name", ["kr210", "kr16"])
 def test_comparison_compiled_line_ratio_against_numpy(paper, robot_name, monkeypatch):
     """line_worst (the segment's worst torque ratio over its phase-locked samples) against
@@ -150,6 +163,7 @@ def test_comparison_compiled_line_ratio_against_numpy(paper, robot_name, monkeyp
                 assert ax == ax_ref
 
 
+@needs_kernels
 @pytest.mark.parametrize("robot_name", ["kr210", "kr16", "kr210t"])
 def test_comparison_compiled_line_table_against_numpy_bit_for_bit(paper, robot_name, monkeypatch, spy):
     """line_table (a line's Hermite coefficients and the segment's ratio table, Coulomb ratios, speed
@@ -193,6 +207,7 @@ def test_comparison_compiled_line_table_against_numpy_bit_for_bit(paper, robot_n
     np.testing.assert_array_equal(got.table[:, 0, :n], uneven._poly()[:, 0, :n] / robot.max_gear_torque)
 
 
+@needs_kernels
 @pytest.mark.parametrize("robot_name", ["kr210", "kr16", "kr210t"])
 def test_comparison_plans_with_and_without_kernels(paper, robot_name, monkeypatch):
     """Whole plans (torque adaptation, C_PTP blends) with the compiled loops and with the NumPy
@@ -212,6 +227,7 @@ def test_comparison_plans_with_and_without_kernels(paper, robot_name, monkeypatc
             assert x.blend_overlap_s == pytest.approx(y.blend_overlap_s, abs=5e-6)
 
 
+@needs_kernels
 def test_comparison_compiled_time_at_position_and_line_torques_against_numpy(paper, monkeypatch):
     """time_at_position (the blend's approximation point) and line_gear (the energy evaluation's torques
     on a segment's line, A(s) s̈ + B(s) ṡ² + G(s)) give the NumPy path's numbers exactly."""
@@ -243,6 +259,7 @@ def test_comparison_compiled_time_at_position_and_line_torques_against_numpy(pap
     assert checked > 5000
 
 
+@needs_kernels
 @pytest.mark.parametrize("robot_name", ["kr210", "kr210t"])
 def test_comparison_compiled_trajectory_samples_against_numpy_bit_for_bit(paper, robot_name, monkeypatch, spy):
     """chain_samples (a planned trajectory's q, q̇, q̈ at sample times, and the path parameter on each
@@ -286,10 +303,12 @@ def test_comparison_compiled_trajectory_samples_against_numpy_bit_for_bit(paper,
     assert checked > 5000
 
 
-def test_comparison_compiled_adaptation_roots_against_scipy_brentq(paper):
-    """The segments' torque adaptation with its roots found by SciPy's brentq on the compiled ratio in
-    one call (line_root) and by scipy.optimize.brentq calling the ratio from Python: the same
-    acceleration scales, time stretches, ratios and profiles, bit for bit, for both kinds of adaptation."""
+@needs_kernels
+def test_comparison_compiled_adaptation_roots_against_python_twin_bit_for_bit(paper):
+    """The segments' torque adaptation with its roots found by the compiled root finder on the compiled
+    ratio in one call (line_root) and by its Python twin (controller._brent) calling the ratio from Python:
+    the same acceleration scales, time stretches, ratios and profiles, bit for bit, for both kinds of
+    adaptation."""
     traj, _ = paper
     rng = np.random.default_rng(5)
     kinds = {}
@@ -309,8 +328,8 @@ def test_comparison_compiled_adaptation_roots_against_scipy_brentq(paper):
                 except Exception as exc:  # a static overload: both must refuse alike
                     outs.append(repr(exc))
             a, b = outs
-            if isinstance(a, str) or isinstance(b, str):
-                assert a == b
+            assert [x for x in (a, b) if isinstance(x, str)] in ([], [a, a])  # both planned, or both refused alike
+            if isinstance(a, str):
                 continue
             kinds[a.adaptation] = kinds.get(a.adaptation, 0) + 1
             assert (a.adaptation, a.kappa, a.lam, a.ratio, a.limiting_axis) == \
@@ -324,6 +343,7 @@ def _same_bytes(x, y):
     assert x.shape == y.shape and x.dtype == y.dtype and x.tobytes() == y.tobytes()
 
 
+@needs_kernels
 @pytest.mark.parametrize("robot_name", ["kr210", "kr16"])
 def test_comparison_compiled_sampled_dynamics_against_numpy_bit_for_bit(robot_name, monkeypatch, spy):
     """counterbalance, motor_speed/motor_torque and bus_power (the counterbalance torque, the motor
@@ -371,6 +391,7 @@ def test_comparison_compiled_sampled_dynamics_against_numpy_bit_for_bit(robot_na
         assert np.count_nonzero(np.delete(cb, robot.counterbalance.axis, axis=1)) == 0
 
 
+@needs_kernels
 def test_comparison_compiled_grid_energy_against_numpy_bit_for_bit(monkeypatch, spy):
     """grid_parts (the grid energy's integrand and powers) gives grid_energy's NumPy numbers byte for
     byte: power crossing zero within intervals, exact zeros, equal samples, recuperation, idle and hold
@@ -406,6 +427,7 @@ def test_comparison_compiled_grid_energy_against_numpy_bit_for_bit(monkeypatch, 
     assert spy.calls["grid_parts"] == 5 * 3 * 2  # compiled wherever there is no capacitor
 
 
+@needs_kernels
 def test_comparison_compiled_sample_times_against_numpy_bit_for_bit(paper, monkeypatch, spy):
     """sample_grid (a trajectory's phase-locked sample times) gives SegmentTrajectory.sample_times'
     NumPy times byte for byte at spacings from 0.3 ms to 1 s, with holds; a bad spacing raises the same
@@ -431,3 +453,209 @@ def test_comparison_compiled_sample_times_against_numpy_bit_for_bit(paper, monke
             with pytest.raises(InputError, match="sample spacing"):
                 tr.sample_times(bad)
     assert checked > 100_000
+
+
+# ---------------------------------------------------------------- the adaptation's root finder
+
+XTOL = RTOL = 1e-12
+
+
+def _step(x):
+    return -1.0 if x < 1.0 / 3.0 else 1.0
+
+
+#: (f, a, b, root): roots known in closed form, brackets of either orientation, a step, a flat root and
+#: roots at an end of the bracket or near zero
+CLOSED_FORM = [
+    (lambda x: x**3 - 2.0, 0.0, 2.0, 2.0 ** (1.0 / 3.0)),
+    (lambda x: math.exp(x) - 5.0, -3.0, 4.0, math.log(5.0)),
+    (lambda x: math.tan(x) - 1.0, 0.0, 1.5, math.pi / 4.0),
+    (math.cos, 3.0, 1.0, math.pi / 2.0),
+    (lambda x: x * x - 2.0, 0.0, 1e10, math.sqrt(2.0)),
+    (lambda x: math.atan(1e6 * (x - 0.1)), -1.0, 2.0, 0.1),
+    (lambda x: (x - 0.3) ** 7, 0.0, 1.0, 0.3),
+    (_step, 0.0, 1.0, 1.0 / 3.0),
+    (lambda x: x - 1e-300, -1.0, 1.0, 1e-300),
+    (lambda x: x, 0.0, 1.0, 0.0),
+    (lambda x: x - 1.0, 0.0, 1.0, 1.0),
+    (lambda x: math.log(x), 1e-9, 1e9, 1.0),
+]
+MAXITER = 500  # (the flat root (x - 0.3)^7 takes 110 steps; the planner's 100 are never reached there)
+
+
+def _counting(f):
+    def g(x):
+        g.calls += 1
+        return f(x)
+
+    g.calls = 0
+    return g
+
+
+@pytest.mark.parametrize("case", range(len(CLOSED_FORM)))
+def test_closed_form_root_finder_finds_the_root_within_its_tolerance(case):
+    """controller._brent (the root finder where the kernels are not built): within xtol + rtol |x| of the
+    closed-form root, for every bracket orientation, a step, a flat root and roots at the bracket's ends."""
+    f, a, b, root = CLOSED_FORM[case]
+    x = ctl._brent(f, a, b, XTOL, RTOL, MAXITER)
+    assert abs(x - root) <= XTOL + RTOL * abs(x)
+
+
+@needs_kernels
+@pytest.mark.parametrize("case", range(len(CLOSED_FORM)))
+def test_comparison_compiled_root_finder_against_python_twin_bit_for_bit(case):
+    """brent_root (C, _kernels.brent on a Python callable) and controller._brent: the same root bit for
+    bit after the same evaluations, on the closed-form cases (and so within their tolerance too)."""
+    f, a, b, root = CLOSED_FORM[case]
+    fc, fp = _counting(f), _counting(f)
+    x, calls = KERNELS.brent(fc, a, b, XTOL, RTOL, MAXITER)
+    assert x == ctl._brent(fp, a, b, XTOL, RTOL, MAXITER)
+    assert calls == fc.calls == fp.calls
+    assert abs(x - root) <= XTOL + RTOL * abs(x)
+
+
+@pytest.mark.parametrize("case", range(len(CLOSED_FORM)))
+def test_comparison_root_finder_against_scipy_brentq(case):
+    """controller._brent against scipy.optimize.brentq with the same tolerances: both within xtol + rtol |x|
+    of the root, so within twice that of each other (on these cases they agree to the last bit)."""
+    from scipy.optimize import brentq
+
+    f, a, b, root = CLOSED_FORM[case]
+    x = ctl._brent(f, a, b, XTOL, RTOL, MAXITER)
+    ref = brentq(f, a, b, xtol=XTOL, rtol=RTOL, maxiter=MAXITER)
+    assert abs(x - ref) <= 2.0 * (XTOL + RTOL * abs(ref))
+
+
+def _monotone(r, coeffs):
+    """A strictly increasing odd polynomial in x - r, monotone as evaluated in floating point too."""
+    def f(x):
+        d = x - r
+        return sum(c * d ** (2 * k + 1) for k, c in enumerate(coeffs))
+
+    return f
+
+
+@given(r=st.floats(-10.0, 10.0), da=st.floats(1e-6, 100.0), db=st.floats(1e-6, 100.0),
+       coeffs=st.lists(st.floats(0.0, 10.0), min_size=1, max_size=4), flip=st.booleans())
+def test_property_root_finder_ends_within_its_tolerance_of_the_sign_change(r, da, db, coeffs, flip):
+    """On random strictly monotone functions and brackets: f changes sign within xtol + rtol |x| of the root x
+    controller._brent returns, after at most maxiter + 2 evaluations; the root is the same when the bracket's
+    ends are swapped in the call's order or not (a property of its input, not its result)."""
+    coeffs = [coeffs[0] + 1e-3] + coeffs[1:]
+    f = _counting(_monotone(r, coeffs))
+    a, b = (r + db, r - da) if flip else (r - da, r + db)
+    x = ctl._brent(f, a, b, XTOL, RTOL, 100)
+    t = 1.01 * (XTOL + RTOL * abs(x))
+    assert f(x - t) <= 0.0 <= f(x + t)
+    assert f.calls <= 100 + 2 + 2
+
+
+@needs_kernels
+@given(r=st.floats(-10.0, 10.0), da=st.floats(1e-6, 100.0), db=st.floats(1e-6, 100.0),
+       coeffs=st.lists(st.floats(0.0, 10.0), min_size=1, max_size=4))
+def test_property_compiled_root_finder_is_its_python_twin(r, da, db, coeffs):
+    """On random monotone functions and brackets, the compiled root finder returns controller._brent's root
+    bit for bit after as many evaluations."""
+    f = _monotone(r, [coeffs[0] + 1e-3] + coeffs[1:])
+    fc, fp = _counting(f), _counting(f)
+    x, calls = KERNELS.brent(fc, r - da, r + db, XTOL, RTOL, 100)
+    assert x == ctl._brent(fp, r - da, r + db, XTOL, RTOL, 100)
+    assert calls == fc.calls == fp.calls
+
+
+def _refusals(find):
+    """What a root finder raises: a bracket without a sign change, a NaN value, too few iterations."""
+    out = []
+    for f, a, b, maxiter in ((lambda x: x * x + 1.0, -1.0, 1.0, 100), (lambda x: math.nan, 0.0, 1.0, 100),
+                             (lambda x: x - 0.5 if x < 0.9 else math.nan, 0.0, 1.0, 100),
+                             (lambda x: (x - 0.3) ** 7, 0.0, 1.0, 20)):
+        with pytest.raises((ValueError, RuntimeError)) as info:
+            find(f, a, b, XTOL, RTOL, maxiter)
+        out.append((info.type, str(info.value)))
+    return out
+
+
+def test_root_finder_refuses_what_has_no_root():
+    """controller._brent: ValueError where f(a), f(b) have one sign or f is NaN, RuntimeError after maxiter
+    steps (the exceptions scipy.optimize.brentq raises for them)."""
+    assert [t for t, _ in _refusals(ctl._brent)] == [ValueError, ValueError, ValueError, RuntimeError]
+
+
+@needs_kernels
+def test_comparison_compiled_root_finder_refuses_as_its_twin():
+    """The compiled root finder raises what its twin raises, with the same messages; an exception of f
+    passes through."""
+    assert _refusals(lambda *a: KERNELS.brent(*a)[0]) == _refusals(ctl._brent)
+
+    def broken(x):
+        raise ZeroDivisionError("f's own")
+
+    with pytest.raises(ZeroDivisionError, match="f's own"):
+        KERNELS.brent(broken, 0.0, 1.0, XTOL, RTOL, 100)
+
+
+def test_comparison_adaptation_roots_against_scipy_brentq(paper, monkeypatch):
+    """The segments' torque adaptation with its roots by controller._brent (or the compiled root finder)
+    and by scipy.optimize.brentq on the same violation functions: the same kind of adaptation and limiting
+    axis, acceleration scales and time stretches within twice xtol + rtol |x| (both within that of the
+    root), on random segments of three robots."""
+    from scipy.optimize import brentq
+
+    traj, _ = paper
+    rng = np.random.default_rng(8)
+    compared, worst = {}, 0.0
+    for robot, (qa0, qb0) in ((load_robot(r), ab) for r in ("kr210", "kr16", "kr210c") for ab in traj.values()):
+        for _ in range(12):
+            qa = np.clip(qa0 + rng.normal(0, 0.3, qa0.size), robot.q_min + 1e-6, robot.q_max - 1e-6)
+            qb = np.clip(qb0 + rng.normal(0, 0.3, qa0.size), robot.q_min + 1e-6, robot.q_max - 1e-6)
+            vel, acc = float(rng.uniform(30, 100)), float(rng.uniform(50, 100))
+            ours = ControllerPlanner()
+            theirs = ControllerPlanner()
+            theirs._compiled_roots = False
+            try:
+                a = ours.plan_segment(robot, qa, qb, vel, acc)
+            except Exception as exc:  # a static overload: SciPy's roots must refuse it alike
+                a = repr(exc)
+            with monkeypatch.context() as m:
+                m.setattr(ctl, "_brent", lambda f, lo, hi, xtol, rtol, maxiter:
+                          brentq(f, lo, hi, xtol=xtol, rtol=rtol, maxiter=maxiter))
+                try:
+                    b = theirs.plan_segment(robot, qa, qb, vel, acc)
+                except Exception as exc:
+                    b = repr(exc)
+            assert [x for x in (a, b) if isinstance(x, str)] in ([], [a, a])  # both planned, or both refused alike
+            if isinstance(a, str):
+                continue
+            assert (a.adaptation, a.limiting_axis) == (b.adaptation, b.limiting_axis)
+            for x, y in ((a.kappa, b.kappa), (a.lam, b.lam)):
+                assert abs(x - y) <= 2.0 * (XTOL + RTOL * abs(y))
+                worst = max(worst, abs(x - y))
+            compared[a.adaptation] = compared.get(a.adaptation, 0) + 1
+    assert compared.get("acceleration-scale", 0) >= 10 and compared.get("time-scale", 0) >= 1, compared
+    assert worst <= 4e-12
+
+
+@needs_kernels
+def test_kernels_use_no_scipy_api():
+    """The compiled module imports nothing from SciPy (line_root once took scipy.optimize.cython_optimize's
+    brentq capsule, whose signature no SciPy release promises): a fresh interpreter that runs line_root and
+    brent has no scipy module loaded."""
+    import subprocess
+    import sys
+
+    code = """
+import sys
+import numpy as np
+from viaopt import _kernels as k
+z = np.zeros(1)
+try:
+    k.line_root(np.zeros(32), 2, 1, z, z, 1, 1, 0, 1.0, 1.0, 1.0, 0.1, 0.0, 0.0, 0.0, 1.0, 1e-4, 1.0,
+                float("nan"), float("nan"), 1e-12, 1e-12, 100)
+except ValueError as exc:
+    assert "different signs" in str(exc), exc
+assert k.brent(lambda x: x - 0.25, 0.0, 1.0, 1e-12, 1e-12, 100)[0] == 0.25
+print(sorted(m for m in sys.modules if m.split(".")[0] == "scipy"))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"

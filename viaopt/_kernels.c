@@ -26,9 +26,15 @@
  *   line_worst      the worst torque ratio of one straight-line segment for a double-S profile
  *                   (_LineRatio.acc / .time; equal up to the order of a few sums and tanh; it skips
  *                   only work that cannot change its result)
+ *   line_root       the adaptation's root (_adapt's acceleration scale or time stretch) by brent_root on
+ *                   line_worst's ratio in one call
+ *   brent           brent_root, Brent's bracketed root finder, on a Python callable (controller._brent is
+ *                   its Python twin, the same roots bit for bit; no SciPy API is used)
  *
- * Arrays arrive as C-contiguous float64 (int64 for indices, uint8 for flags) buffers; outputs are written into
- * buffers the caller allocated.  No NumPy headers: the buffer protocol only.  Built without
+ * Arrays arrive as C-contiguous float64 (int64 for indices, bool or uint8 for flags) buffers; outputs are
+ * written into buffers the caller allocated.  No NumPy headers: the buffer protocol only.  Every argument
+ * is checked before it is used (borrow, sizes): a wrong dtype raises TypeError, a wrong size, layout or
+ * count ValueError (see "argument plumbing").  Built without
  * floating-point contraction (setup: -ffp-contract=off) so that every + and * rounds as NumPy's do.
  *
  * A profile record is 50 doubles: T, distance, the 6 inner phase boundaries, then the 6 x 7 table
@@ -1561,16 +1567,193 @@ typedef struct {
     double lo, hi, f_lo, f_hi; /* the bracket's ends and their known violations (NaN: not known) */
     double last_x, last_best;  /* the last evaluation (the root, where brentq ends on one) */
     Py_ssize_t last_col;
-    int nan;
 } root_args_t;
 
-/* The violation _adapt hands to brentq: fast.acc(x)[0] - target or fast.time(x)[0] - target. */
-static double root_violation(double x, void *p)
+/* ---------------------------------------------------------------- the root finder */
+
+/* Brent's method for a root of f in a bracket [a, b] (f(a), f(b) of opposite signs), as R. P. Brent
+   describes it (Algorithms for Minimization without Derivatives, 1973, ch. 4): b the best estimate, c
+   the other end of the bracket, a the previous b; each step tries inverse quadratic interpolation through
+   a, b, c (the secant where a = c) and takes it only where it lands well inside the bracket and shrinks
+   faster than the step before last, else bisects; a step is never below the tolerance.  It ends when the
+   bracket [b, c] is at most xtol + rtol |b| wide (so |b - root| <= xtol + rtol |b|, the contract of
+   scipy.optimize.brentq) or f(b) = 0.  controller._brent is its Python twin, operation for operation (the
+   same roots, bit for bit, for the same f).
+
+   f returns 0 and its value in *fx, or -1 with a Python exception set (then brent_root returns -1).
+   Otherwise brent_root returns 0 and out->status: ROOT_OK, ROOT_SIGNS (f(a), f(b) of the same sign),
+   ROOT_NAN (a NaN value at out->root), ROOT_MAXITER (no convergence in maxiter steps). */
+typedef int (*root_fn_t)(double x, void *ctx, double *fx);
+enum { ROOT_OK, ROOT_SIGNS, ROOT_NAN, ROOT_MAXITER };
+typedef struct {
+    double root;
+    int calls, iterations, status;
+} root_out_t;
+
+static int brent_root(root_fn_t f, void *ctx, double a, double b, double xtol, double rtol, int maxiter,
+                      root_out_t *out)
+{
+    double fa, fb, fc, c, d, e;
+    out->calls = out->iterations = 0;
+    out->root = a;
+    out->status = ROOT_NAN;
+    if (f(a, ctx, &fa) < 0) return -1;
+    out->calls++;
+    if (isnan(fa)) return 0;
+    out->root = b;
+    if (f(b, ctx, &fb) < 0) return -1;
+    out->calls++;
+    if (isnan(fb)) return 0;
+    out->status = ROOT_OK;
+    if (fa == 0.0) {
+        out->root = a;
+        return 0;
+    }
+    if (fb == 0.0) return 0;
+    if ((fa > 0.0) == (fb > 0.0)) {
+        out->status = ROOT_SIGNS;
+        return 0;
+    }
+    c = a;
+    fc = fa;
+    d = e = b - a;
+    for (;;) {
+        if (fabs(fc) < fabs(fb)) { /* b the better end */
+            a = b;
+            b = c;
+            c = a;
+            fa = fb;
+            fb = fc;
+            fc = fa;
+        }
+        const double tol = 0.5 * (xtol + rtol * fabs(b));
+        const double m = 0.5 * (c - b);
+        out->root = b;
+        if (fabs(m) <= tol || fb == 0.0) return 0;
+        if (out->iterations >= maxiter) {
+            out->status = ROOT_MAXITER;
+            return 0;
+        }
+        out->iterations++;
+        if (fabs(e) < tol || fabs(fa) <= fabs(fb)) { /* the last steps shrank too slowly: bisect */
+            d = e = m;
+        } else {
+            double p, q;
+            const double s = fb / fa;
+            if (a == c) { /* the secant */
+                p = 2.0 * m * s;
+                q = 1.0 - s;
+            } else { /* inverse quadratic interpolation */
+                const double qa = fa / fc, r = fb / fc;
+                p = s * (2.0 * m * qa * (qa - r) - (b - a) * (r - 1.0));
+                q = (qa - 1.0) * (r - 1.0) * (s - 1.0);
+            }
+            if (p > 0.0)
+                q = -q;
+            else
+                p = -p;
+            const double e_before = e;
+            e = d;
+            if (2.0 * p < 3.0 * m * q - fabs(tol * q) && p < fabs(0.5 * e_before * q))
+                d = p / q;
+            else
+                d = e = m;
+        }
+        a = b;
+        fa = fb;
+        if (fabs(d) > tol)
+            b = b + d;
+        else
+            b = b + (m > 0.0 ? tol : -tol);
+        if (f(b, ctx, &fb) < 0) return -1;
+        out->calls++;
+        if (isnan(fb)) {
+            out->root = b;
+            out->status = ROOT_NAN;
+            return 0;
+        }
+        if ((fb > 0.0) == (fc > 0.0)) { /* the root now lies between a and b */
+            c = a;
+            fc = fa;
+            d = e = b - a;
+        }
+    }
+}
+
+/* The root finder's arguments checked (finite ends, xtol > 0, 4 eps <= rtol < 1, 0 <= maxiter <= 2^16),
+   and its outcome as the exception controller._brent raises: 0, or -1 with the exception set. */
+static int root_args_ok(const char *where, double a, double b, double xtol, double rtol, int maxiter)
+{
+    if (!isfinite(a) || !isfinite(b)) {
+        PyErr_Format(PyExc_ValueError, "_kernels.%s: the bracket's ends must be finite", where);
+        return -1;
+    }
+    if (!(xtol > 0.0 && xtol <= DBL_MAX) || !(rtol >= 4.0 * DBL_EPSILON && rtol < 1.0)) {
+        PyErr_Format(PyExc_ValueError, "_kernels.%s: xtol must be > 0 and rtol in [4 eps, 1)", where);
+        return -1;
+    }
+    if (maxiter < 0 || maxiter > (1 << 16)) {
+        PyErr_Format(PyExc_ValueError, "_kernels.%s: maxiter outside [0, 65536]", where);
+        return -1;
+    }
+    return 0;
+}
+
+static int root_outcome(const root_out_t *out, int maxiter)
+{
+    switch (out->status) {
+    case ROOT_OK: return 0;
+    case ROOT_SIGNS: PyErr_SetString(PyExc_ValueError, "f(a) and f(b) must have different signs"); return -1;
+    case ROOT_NAN:
+        PyErr_SetString(PyExc_ValueError, "the function value is NaN");
+        return -1;
+    default:
+        PyErr_Format(PyExc_RuntimeError, "failed to converge after %d iterations", maxiter);
+        return -1;
+    }
+}
+
+/* brent(f, a, b, xtol, rtol, maxiter): the root finder on a Python callable f(x) -> float (its tests
+   compare it with controller._brent and with scipy.optimize.brentq). */
+static int call_python(double x, void *ctx, double *fx)
+{
+    PyObject *r = PyObject_CallFunction((PyObject *)ctx, "d", x);
+    if (!r) return -1;
+    *fx = PyFloat_AsDouble(r);
+    Py_DECREF(r);
+    return (*fx == -1.0 && PyErr_Occurred()) ? -1 : 0;
+}
+
+static PyObject *brent(PyObject *self, PyObject *args)
+{
+    PyObject *f;
+    double a, b, xtol, rtol;
+    int maxiter;
+    if (!PyArg_ParseTuple(args, "Oddddi", &f, &a, &b, &xtol, &rtol, &maxiter)) return NULL;
+    if (!PyCallable_Check(f)) {
+        PyErr_SetString(PyExc_TypeError, "_kernels.brent: f must be callable");
+        return NULL;
+    }
+    if (root_args_ok("brent", a, b, xtol, rtol, maxiter) < 0) return NULL;
+    root_out_t out;
+    if (brent_root(call_python, f, a, b, xtol, rtol, maxiter, &out) < 0 || root_outcome(&out, maxiter) < 0)
+        return NULL;
+    return Py_BuildValue("(di)", out.root, out.calls);
+}
+
+/* The violation _adapt finds the root of: fast.acc(x)[0] - target or fast.time(x)[0] - target. */
+static int root_violation(double x, void *p, double *fx)
 {
     root_args_t *r = p;
     double Tj, Tc, Tv, il;
-    if (x == r->lo && !isnan(r->f_lo)) return r->f_lo; /* known to the caller already */
-    if (x == r->hi && !isnan(r->f_hi)) return r->f_hi;
+    if (x == r->lo && !isnan(r->f_lo)) { /* known to the caller already */
+        *fx = r->f_lo;
+        return 0;
+    }
+    if (x == r->hi && !isnan(r->f_hi)) {
+        *fx = r->f_hi;
+        return 0;
+    }
     if (r->mode == 0) {
         unit_phases(r->V, r->A * x, r->J, &Tj, &Tc, &Tv);
         il = 1.0;
@@ -1586,39 +1769,8 @@ static double root_violation(double x, void *p)
     r->last_x = x;
     r->last_best = best;
     r->last_col = col;
-    const double v = (best >= r->end ? best : r->end) - r->target;
-    if (isnan(v)) r->nan = 1;
-    return v;
-}
-
-/* SciPy's own brentq (scipy.optimize.cython_optimize exports it), the routine scipy.optimize.brentq runs */
-typedef double (*root_callback_t)(double, void *);
-typedef struct {
-    int funcalls;
-    int iterations;
-    int error_num;
-    double root;
-} zeros_full_output_t;
-typedef double (*brentq_t)(root_callback_t, double, double, void *, double, double, int, zeros_full_output_t *);
-static brentq_t scipy_brentq = NULL;
-
-static int load_brentq(void)
-{
-    if (scipy_brentq) return 0;
-    PyObject *mod = PyImport_ImportModule("scipy.optimize.cython_optimize._zeros");
-    if (!mod) return -1;
-    PyObject *capi = PyObject_GetAttrString(mod, "__pyx_capi__");
-    Py_DECREF(mod);
-    if (!capi) return -1;
-    PyObject *cap = PyDict_GetItemString(capi, "brentq"); /* borrowed */
-    if (!cap || !PyCapsule_CheckExact(cap)) {
-        Py_DECREF(capi);
-        PyErr_SetString(PyExc_ImportError, "scipy.optimize.cython_optimize exports no brentq");
-        return -1;
-    }
-    scipy_brentq = (brentq_t)PyCapsule_GetPointer(cap, PyCapsule_GetName(cap));
-    Py_DECREF(capi);
-    return scipy_brentq ? 0 : -1;
+    *fx = (best >= r->end ? best : r->end) - r->target;
+    return 0;
 }
 
 static PyObject *line_root(PyObject *self, PyObject *args)
@@ -1639,32 +1791,22 @@ static PyObject *line_root(PyObject *self, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "_kernels.line_root: bad sizes or mode");
         return NULL;
     }
-    if (load_brentq() < 0) return NULL;
+    if (root_args_ok("line_root", lo, hi, xtol, rtol, maxiter) < 0) return NULL;
     bufs_t bs;
     bs.k = 0;
     if (!(r.tab = borrow(&bs, table, 0, DOUBLE, (r.K - 1) * 16 * 2 * r.n, "table")) ||
-        !(r.fc = borrow(&bs, coulomb, 0, DOUBLE, r.n, "coulomb")) || !(r.om = borrow(&bs, omega, 0, DOUBLE, r.n, "omega_s"))) {
+        !(r.fc = borrow(&bs, coulomb, 0, DOUBLE, r.n, "coulomb")) ||
+        !(r.om = borrow(&bs, omega, 0, DOUBLE, r.n, "omega_s"))) {
         release_all(&bs);
         return NULL;
     }
-    zeros_full_output_t out = {0};
-    const double root = scipy_brentq(root_violation, lo, hi, &r, xtol, rtol, maxiter, &out);
+    root_out_t out;
+    brent_root(root_violation, &r, lo, hi, xtol, rtol, maxiter, &out); /* (root_violation never fails) */
     release_all(&bs);
-    if (r.nan) {
-        PyErr_SetString(PyExc_ValueError, "The function value is NaN");
-        return NULL;
-    }
-    if (out.error_num == -1) {
-        PyErr_SetString(PyExc_ValueError, "f(a) and f(b) must have different signs");
-        return NULL;
-    }
-    if (out.error_num == -2) {
-        PyErr_Format(PyExc_RuntimeError, "Failed to converge after %d iterations, value is %g", maxiter, root);
-        return NULL;
-    }
-    if (r.last_x == root) /* the root's own evaluation, for the caller's memo */
-        return Py_BuildValue("(didn)", root, out.funcalls, r.last_best, r.last_col % r.n);
-    return Py_BuildValue("(diOO)", root, out.funcalls, Py_None, Py_None);
+    if (root_outcome(&out, maxiter) < 0) return NULL;
+    if (r.last_x == out.root) /* the root's own evaluation, for the caller's memo */
+        return Py_BuildValue("(didn)", out.root, out.calls, r.last_best, r.last_col % r.n);
+    return Py_BuildValue("(diOO)", out.root, out.calls, Py_None, Py_None);
 }
 
 static PyMethodDef methods[] = {
@@ -1691,9 +1833,12 @@ static PyMethodDef methods[] = {
     {"line_root", line_root, METH_VARARGS,
      "line_root(table, K, n, coulomb, omega_s, m_short, m_long, mode, V, A, J, Tj, Tc, Tv, end, target, lo, hi, "
      "f_lo, f_hi, xtol, rtol, maxiter): (root, calls, worst ratio at the root, its axis) of the adaptation's "
-     "violation by SciPy's brentq: mode 0 the acceleration scale of double_s(1, V, A x, J), mode 1 the time "
+     "violation by Brent's method (brent, controller._brent): mode 0 the acceleration scale of double_s(1, V, A x, J), mode 1 the time "
      "stretch x of the phases (Tj, Tc, Tv); f_lo, f_hi the ends' violations where known (else NaN); the ratio and "
-     "axis None where brentq did not end on an evaluation."},
+     "axis None where the root is not the last evaluation."},
+    {"brent", brent, METH_VARARGS,
+     "brent(f, a, b, xtol, rtol, maxiter): (root, calls) of f(x) -> float in the bracket [a, b] by the compiled "
+     "root finder line_root uses (controller._brent is its Python twin)."},
     {"chain_samples", chain_samples, METH_VARARGS,
      "chain_samples(bank, t0, dq, pidx, q0, S, n, T, t_end, s_end, scalar, N, t, q, qd, qdd): "
      "SegmentTrajectory._evaluate without jerk at sorted times t (N,) [s], written into q, qd, qdd (N, n); returns "

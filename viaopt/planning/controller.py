@@ -48,7 +48,6 @@ from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import PlanningError
 from ..modes import Sync
@@ -176,8 +175,9 @@ class ControllerPlanner:
     #: The same for the torque crossing, whose trial starts cost RNEA over their samples (fewer points a pass:
     #: over the optimizer's T1 candidates 2 levels check about a quarter fewer samples than 3).
     _torque_bisection_levels = 2
-    #: The adaptation's roots by SciPy's brentq with the function evaluated in C (bit for bit the roots of
-    #: scipy.optimize.brentq on the compiled ratio; False: the latter, the comparison tests' reference).
+    #: The adaptation's roots found in C, the root finder and the function it solves compiled in one call
+    #: (:meth:`_LineRatio.root`; bit for bit the roots of :func:`_brent`, its Python twin, on the compiled
+    #: ratio; False: the latter, the comparison tests' reference).
     _compiled_roots = True
     #: Find the kinematic limits' crossing first (exact check, no torques), then check the torques at it
     #: and at the scan's starts above it (False: every bisection step checks the torques too; the
@@ -1002,26 +1002,22 @@ class _LineRatio:
                                                      (self.table, self.coulomb, self.omega_s, self.end)))
         return True
 
-    def root(self, mode: str, lo: float, hi: float, target: float) -> float | None:
+    def root(self, mode: str, lo: float, hi: float, target: float) -> float:
         """The root of ``acc(x)[0] − target`` (``mode`` "acc") or ``time(x)[0] − target`` ("time") in
-        [lo, hi] by SciPy's brentq (xtol = rtol = 1e-12), its function evaluated compiled: the root
-        :func:`_adapt` finds with :func:`scipy.optimize.brentq` on these methods, bit for bit.  None
-        where SciPy does not export its brentq (``scipy.optimize.cython_optimize``)."""
+        [lo, hi] by the compiled root finder (xtol = rtol = 1e-12) on the compiled function in one call: the
+        root :func:`_adapt` finds with :func:`_brent` on these methods, bit for bit."""
         if self.base_phases is None:
             self.acc(1.0)
         Tj, Tc, Tv = self.base_phases
         memo = self.memo_acc if mode == "acc" else self.memo_time
 
-        def known(x):  # an end's violation already evaluated (brentq starts with both ends)
+        def known(x):  # an end's violation already evaluated (the root finder starts with both ends)
             hit = memo.get(x)
             return hit[0] - target if hit is not None else float("nan")
 
-        try:
-            root, _, ratio, axis = _kernels.line_root(
-                self.table, self.K, self.n, self.coulomb, self.omega_s, *self.m, 0 if mode == "acc" else 1, self.V,
-                self.A, self.J, Tj, Tc, Tv, self.end[0], target, lo, hi, known(lo), known(hi), 1e-12, 1e-12, 100)
-        except ImportError:  # a SciPy without cython_optimize's brentq: the caller runs scipy.optimize.brentq
-            return None
+        root, _, ratio, axis = _kernels.line_root(
+            self.table, self.K, self.n, self.coulomb, self.omega_s, *self.m, 0 if mode == "acc" else 1, self.V,
+            self.A, self.J, Tj, Tc, Tv, self.end[0], target, lo, hi, known(lo), known(hi), *_ROOT_TOLERANCES)
         if ratio is not None and root not in memo:
             memo[root] = (ratio, axis) if ratio >= self.end[0] else self.end
         return root
@@ -1135,6 +1131,80 @@ def _phase_samples(m_short: int, m_long: int, plateau: bool, cruise: bool) -> np
     return out
 
 
+#: The adaptation's root finder's xtol, rtol and iteration bound (the compiled one's and :func:`_brent`'s).
+_ROOT_TOLERANCES = (1e-12, 1e-12, 100)
+
+
+def _brent(f, a: float, b: float, xtol: float = 1e-12, rtol: float = 1e-12, maxiter: int = 100) -> float:
+    """A root of ``f`` in the bracket [a, b] (f(a), f(b) of opposite signs) by Brent's method, within
+    ``xtol + rtol |root|`` of a sign change of f: the Python twin of the compiled root finder
+    (``brent_root`` in ``viaopt/_kernels.c``, the same operations in the same order, so the same roots bit
+    for bit for the same f), the adaptation's root finder where the kernels are not built.
+
+    b is the best estimate, c the other end of the bracket, a the previous b; a step is inverse quadratic
+    interpolation through a, b, c (the secant where a = c), taken only where it lands well inside the
+    bracket and shrinks faster than the step before last, else a bisection, and never shorter than the
+    tolerance (R. P. Brent, *Algorithms for Minimization without Derivatives*, 1973, ch. 4).
+
+    Raises ValueError where f(a), f(b) have the same sign or f is NaN, RuntimeError after ``maxiter``
+    steps without convergence."""
+    a, b = float(a), float(b)
+    fa = float(f(a))
+    if fa != fa:
+        raise ValueError("the function value is NaN")
+    fb = float(f(b))
+    if fb != fb:
+        raise ValueError("the function value is NaN")
+    if fa == 0.0:
+        return a
+    if fb == 0.0:
+        return b
+    if (fa > 0.0) == (fb > 0.0):
+        raise ValueError("f(a) and f(b) must have different signs")
+    c, fc = a, fa
+    d = e = b - a
+    iterations = 0
+    while True:
+        if abs(fc) < abs(fb):  # b the better end
+            a, b, c = b, c, b
+            fa, fb, fc = fb, fc, fb
+        tol = 0.5 * (xtol + rtol * abs(b))
+        m = 0.5 * (c - b)
+        if abs(m) <= tol or fb == 0.0:
+            return b
+        if iterations >= maxiter:
+            raise RuntimeError(f"failed to converge after {maxiter} iterations")
+        iterations += 1
+        if abs(e) < tol or abs(fa) <= abs(fb):  # the last steps shrank too slowly: bisect
+            d = e = m
+        else:
+            s = fb / fa
+            if a == c:  # the secant
+                p = 2.0 * m * s
+                q = 1.0 - s
+            else:  # inverse quadratic interpolation
+                qa, r = fa / fc, fb / fc
+                p = s * (2.0 * m * qa * (qa - r) - (b - a) * (r - 1.0))
+                q = (qa - 1.0) * (r - 1.0) * (s - 1.0)
+            if p > 0.0:
+                q = -q
+            else:
+                p = -p
+            e_before, e = e, d
+            if 2.0 * p < 3.0 * m * q - abs(tol * q) and p < abs(0.5 * e_before * q):
+                d = p / q
+            else:
+                d = e = m
+        a, fa = b, fb
+        b = b + d if abs(d) > tol else b + (tol if m > 0.0 else -tol)
+        fb = float(f(b))
+        if fb != fb:
+            raise ValueError("the function value is NaN")
+        if (fb > 0.0) == (fc > 0.0):  # the root now lies between a and b
+            c, fc = a, fa
+            d = e = b - a
+
+
 def _adapt(base, with_acc_scale, acc_violation, time_violation, axis: int, acc_root=None, time_root=None):
     """The per-segment torque adaptation: the faster of (a) one acceleration scale κ and (b) one
     uniform time stretch λ that bring the segment's worst point to the target (continuous roots).
@@ -1142,15 +1212,14 @@ def _adapt(base, with_acc_scale, acc_violation, time_violation, axis: int, acc_r
     ``with_acc_scale(κ)`` builds the profile with accelerations × κ; ``acc_violation(κ)`` is the
     worst torque ratio of that profile minus the target, ``time_violation(λ)`` the same for
     ``base.scaled_in_time(λ)`` (both called repeatedly at the same arguments: memoize them).
-    ``acc_root(lo, hi)``, ``time_root(lo, hi)``: where given, the brentq roots of those two in [lo, hi]
-    (the compiled path, :meth:`_LineRatio.root`; None: :func:`scipy.optimize.brentq` runs instead).
+    ``acc_root(lo, hi)``, ``time_root(lo, hi)``: where given, the roots of those two in [lo, hi] (the
+    compiled path, :meth:`_LineRatio.root`; None: :func:`_brent` finds them, the same roots for the same
+    violations).
     Returns (how, profile, κ, λ)."""
     candidates = []
     k_lo = 1e-4
     if acc_violation(k_lo) < 0:
-        kappa = acc_root(k_lo, 1.0) if acc_root else None
-        if kappa is None:
-            kappa = brentq(acc_violation, k_lo, 1.0, xtol=1e-12, rtol=1e-12)
+        kappa = acc_root(k_lo, 1.0) if acc_root else _brent(acc_violation, k_lo, 1.0, *_ROOT_TOLERANCES)
         candidates.append(("acceleration-scale", with_acc_scale(kappa), kappa, 1.0))
 
     # only worth solving if the stretch that matches the acceleration-scale duration is admissible
@@ -1161,9 +1230,7 @@ def _adapt(base, with_acc_scale, acc_violation, time_violation, axis: int, acc_r
         while time_violation(lam_hi) > 0 and lam_hi < 1e4:
             lam_hi *= 2.0
         if time_violation(lam_hi) <= 0:
-            lam = time_root(1.0, lam_hi) if time_root else None
-            if lam is None:
-                lam = brentq(time_violation, 1.0, lam_hi, xtol=1e-12, rtol=1e-12)
+            lam = time_root(1.0, lam_hi) if time_root else _brent(time_violation, 1.0, lam_hi, *_ROOT_TOLERANCES)
             candidates.append(("time-scale", base.scaled_in_time(lam), 1.0, lam))
     if not candidates:
         raise PlanningError(f"axis A{axis + 1}: no admissible profile within the torque limits")
