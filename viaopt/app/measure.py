@@ -217,6 +217,10 @@ def identify_log(path: Path, base_file: Path | str) -> LogIdentification:
         raise InputError(f"{base}: cannot read robot file: {e.strerror}") from None
     tag = f"[FIT {Path(path).name}]"
     if not is_rtde(path) and not read_csv_table(path).has("p_grid"):
+        if not read_csv_table(path).has("t"):
+            raise InputError(f"{path}:1: expected a UR RTDE log (timestamp, actual_q_0 … columns), a power CSV "
+                             "(t, p_grid) or a trace CSV (t, q1..qn with tau_meas1..n or current1..n); its header "
+                             "has none of these")
         return _identify_trace(path, base, doc, tag)
     if not is_rtde(path):
         res = run_identify(path)
