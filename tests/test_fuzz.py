@@ -310,11 +310,11 @@ def test_regression_very_long_line(tmp_path):
 
 
 @pytest.mark.parametrize("stmt,match", [
-    ("$VEL_AXIS[1]=0", "$VEL_AXIS[1] = 0: must be in (0, 100] %"),
-    ("$VEL_AXIS[2]=-5", "$VEL_AXIS[2] = -5: must be in (0, 100] %"),
-    ("$ACC_AXIS[3]=101", "$ACC_AXIS[3] = 101: must be in (0, 100] %"),
-    ("BAS(#VEL_PTP,0)", "BAS(#VEL_PTP,0): the override must be > 0 %"),
-    ("BAS(#ACC_PTP,-10)", "BAS(#ACC_PTP,-10): the override must be > 0 %"),
+    ("$VEL_AXIS[1]=0", "$VEL_AXIS[1] = 0: must be in [0.001, 100] %"),
+    ("$VEL_AXIS[2]=-5", "$VEL_AXIS[2] = -5: must be in [0.001, 100] %"),
+    ("$ACC_AXIS[3]=101", "$ACC_AXIS[3] = 101: must be in [0.001, 100] %"),
+    ("BAS(#VEL_PTP,0)", "BAS(#VEL_PTP,0): the override must be at least 0.001 %"),
+    ("BAS(#ACC_PTP,-10)", "BAS(#ACC_PTP,-10): the override must be at least 0.001 %"),
     ("BAS(#PTP_PARAMS)", "BAS(#PTP_PARAMS) without its second argument"),
     ("WAIT SEC 1e30", "WAIT SEC 1e+30: must be in [0, 3600] s"),
     ("WAIT SEC -1", "WAIT SEC -1: must be in [0, 3600] s"),

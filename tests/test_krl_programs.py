@@ -371,12 +371,12 @@ def _src(tmp_path, text):
 
 
 @pytest.mark.parametrize("stmt,match", [
-    ("BAS(#VEL_PTP,0)", r"prog\.src:7:1: BAS\(#VEL_PTP,0\): the override must be > 0 %"),
-    ("$ACC_AXIS[2]=150", r"prog\.src:7:1: \$ACC_AXIS\[2\] = 150: must be in \(0, 100\] %"),
+    ("BAS(#VEL_PTP,0)", r"prog\.src:7:1: BAS\(#VEL_PTP,0\): the override must be at least 0\.001 %"),
+    ("$ACC_AXIS[2]=150", r"prog\.src:7:1: \$ACC_AXIS\[2\] = 150: must be in \[0\.001, 100\] %"),
     ("WAIT SEC -1", r"prog\.src:7:1: WAIT SEC -1: must be in \[0, 3600\] s"),
     ("FOR I=1 TO 100000000\n$VEL_AXIS[1]=50\nENDFOR", r"prog\.src:7:1: .*at most 100000 statements"),
-    (f"SPTP {J3} WITH $VEL_AXIS[1] = SVEL_JOINT(0)", r"prog\.src:7:1: SVEL_JOINT\(0\): the override must be > 0 %"),
-    (f"SPTP {J3} WITH $VEL_AXIS[3] = 0", r"prog\.src:7:1: \$VEL_AXIS\[3\] = 0: must be in \(0, 100\] %"),
+    (f"SPTP {J3} WITH $VEL_AXIS[1] = SVEL_JOINT(0)", r"prog\.src:7:1: SVEL_JOINT\(0\): the override must be at least 0\.001 %"),
+    (f"SPTP {J3} WITH $VEL_AXIS[3] = 0", r"prog\.src:7:1: \$VEL_AXIS\[3\] = 0: must be in \[0\.001, 100\] %"),
 ])
 def test_limits_hold_in_called_routines_and_with_lists(tmp_path, stmt, match):
     f = _src(tmp_path, f"DEF prog()\nPTP {J1}\nsub()\nPTP {J2}\nEND\nDEF sub()\n{stmt}\nEND\n")
@@ -420,5 +420,5 @@ def test_initmov_and_ptp_dat_settings_carry_into_called_routines(tmp_path):
     assert m[1].routine == "SUB" and m[1].optimizable and m[1].approximate and m[1].cptp_percent == 20
     assert np.all(m[1].vel_percent == 40) and np.all(m[1].acc_percent == 40)  # VEL_PTP(40); 50 % · 80 %
     (f.parent / "prog.src").write_text(f.read_text().replace("ACC 80", "ACC 0"))
-    with pytest.raises(InputError, match=r"prog\.src:4:1: BAS\(#PTP_DAT\): PDAT_ACT\.ACC = 0: must be > 0 %"):
+    with pytest.raises(InputError, match=r"prog\.src:4:1: BAS\(#PTP_DAT\): PDAT_ACT\.ACC = 0: must be at least 0\.001 %"):
         read_program(f, *LIMITS, extra_dats=[CONFIG])

@@ -449,6 +449,10 @@ def check_targets(program, out, in_place: bool, others=()) -> None:
 
 #: allowed numbers of via-points per motion
 VIAS_RANGE = (1, 5)
+#: the largest |--floor| [m] (a floor farther from the base than any robot reaches is a typing error)
+MAX_FLOOR_M = 100.0
+#: the largest --max-detour [deg] (an axis' whole range, twice)
+MAX_DETOUR_DEG = 1440.0
 
 
 def check_range(name: str, value, lo, hi, unit: str = "") -> None:
@@ -474,8 +478,13 @@ def build_options(objective, vias: int = 1, starts: int = 3, workers: int = 1, g
     check_range("--vias", vias, *VIAS_RANGE)
     check_range("--starts", starts, 1, 64)
     check_range("--workers", workers, 1, 256)
-    if not tube_m > 0:
-        raise InputError(f"--tube = {tube_m} m: must be > 0")
+    if not (math.isfinite(tube_m) and tube_m > 0):
+        raise InputError(f"--tube = {tube_m} m: must be a finite length > 0")
+    if floor_z_m is not None and not (math.isfinite(floor_z_m) and abs(floor_z_m) <= MAX_FLOOR_M):
+        raise InputError(f"--floor = {floor_z_m} m: must be a finite height within ±{MAX_FLOOR_M:g} m of the "
+                         "robot's base")
+    if max_detour_deg is not None and not (math.isfinite(max_detour_deg) and 0.0 <= max_detour_deg <= MAX_DETOUR_DEG):
+        raise InputError(f"--max-detour = {max_detour_deg} deg: must be in [0, {MAX_DETOUR_DEG:g}] deg")
     if robot is not None:
         inertia_axis_index(inertia_axis, robot.dof)
     return OptimizeOptions(objective=objective, n_vias=vias, starts=starts, workers=workers,

@@ -16,12 +16,10 @@ import numpy as np
 
 from ..errors import InputError
 from ..krl import Program, read_program
-from ..planning.trajectory import Motion
+from ..planning.trajectory import MAX_HOLD_S, ZERO_LENGTH_MESSAGE, Motion
 
 #: share of the motion's distance [%] that ``$APO.CPTP`` may take (KSS: 1 … 100)
 CPTP_RANGE = (1.0, 100.0)
-#: longest ``WAIT SEC`` hold evaluated [s] (a day; longer is taken for a typing error)
-MAX_HOLD_S = 86400.0
 
 
 @dataclass(frozen=True)
@@ -123,6 +121,10 @@ def _percent(values: np.ndarray, path, line: int, what: str, notes: list[str]) -
 def adapt(prog: Program) -> tuple[tuple[Chain, ...], tuple[dict, ...], tuple[str, ...]]:
     """The chains, not-evaluated motions and assumptions of a read program (see module docstring)."""
     notes: list[str] = list(prog.assumptions)
+    for where, value in prog.program_overrides:
+        raise InputError(f"{where}: $OV_PRO = {value:g} %: viaopt plans at 100 % program override only (the cycle "
+                         "time and energy it reports are those of production speed); remove the line or set "
+                         "$OV_PRO = 100 to evaluate the program")
     chains = []
     evaluated = set()
     for chain in prog.chains:
@@ -144,13 +146,15 @@ def adapt(prog: Program) -> tuple[tuple[Chain, ...], tuple[dict, ...], tuple[str
             cptp = min(max(cptp, CPTP_RANGE[0]), CPTP_RANGE[1])
             hold = float(km.hold_s)
             if not 0.0 <= hold <= MAX_HOLD_S:
-                raise InputError(f"{prog.path}:{km.line}: WAIT SEC {hold:g} after the motion: must be in "
-                                 f"[0, {MAX_HOLD_S:g}] s")
+                raise InputError(f"{prog.path}:{km.line}: motion {k + 1}: the WAIT SEC holds after it sum to "
+                                 f"{hold:g} s: must be in [0, {MAX_HOLD_S:g}] s (longer holds are not evaluated)")
             mo = Motion(target=np.asarray(km.target_rad, dtype=float), vel_percent=vel, acc_percent=acc,
                         approximate=bool(km.approximate), cptp_percent=cptp, hold_s=hold, line=km.line)
             reason = ""
             if not km.optimizable:
                 reason = km.reason or "not optimizable"
+            elif np.array_equal(mo.target, q_prev):
+                reason = ZERO_LENGTH_MESSAGE
             elif km.approximate or prev_blends:
                 reason = "the motion blends into a neighbour (C_PTP): not optimized"
             out.append(ProgramMotion(index=k, number=k + 1, line=km.line, start=q_prev, motion=mo,

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import codecs
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,17 +50,19 @@ class SourceFile:
         return b"\n"
 
 
+def _latin1_for_undefined(err: UnicodeDecodeError) -> tuple[str, int]:
+    """The five bytes cp1252 leaves undefined (0x81, 0x8D, 0x8F, 0x90, 0x9D) decoded as Latin-1."""
+    return "".join(chr(b) for b in err.object[err.start:err.end]), err.end
+
+
+codecs.register_error("viaopt.latin1", _latin1_for_undefined)
+
+
 def _decode(data: bytes) -> tuple[str, str]:
     try:
         return data.decode("utf-8"), "utf-8"
     except UnicodeDecodeError:
-        out = []
-        for b in data:
-            try:
-                out.append(bytes([b]).decode("cp1252"))
-            except UnicodeDecodeError:
-                out.append(chr(b))
-        return "".join(out), "cp1252"
+        return data.decode("cp1252", errors="viaopt.latin1"), "cp1252"
 
 
 def split_lines(data: bytes) -> list[bytes]:
@@ -132,14 +135,21 @@ _TOKEN = re.compile(r"""
 
 
 def code_part(text: str) -> tuple[str, str]:
-    """Split a line into code and comment at the first ``;`` outside a string."""
-    in_str = False
-    for i, ch in enumerate(text):
-        if ch == '"':
-            in_str = not in_str
-        elif ch == ";" and not in_str:
-            return text[:i], text[i:]
-    return text, ""
+    """Split a line into code and comment at the first ``;`` outside a string (a string left open
+    runs to the end of the line).  By ``str.find`` jumps, so that a line of megabytes costs
+    milliseconds."""
+    i = 0
+    while True:
+        semi = text.find(";", i)
+        if semi < 0:
+            return text, ""
+        quote = text.find('"', i, semi)
+        if quote < 0:
+            return text[:semi], text[semi:]
+        close = text.find('"', quote + 1)
+        if close < 0:
+            return text, ""
+        i = close + 1
 
 
 def tokenize(text: str, line: int, path: str) -> list[Token]:

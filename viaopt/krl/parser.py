@@ -184,7 +184,7 @@ def _aggregate(s: _Stream, env) -> Aggregate:
     return Aggregate(typ, fields, open_tok.line, open_tok.col)
 
 
-def _num(tok: Token, path: str = "?"):
+def _num(tok: Token, path: str):
     """The value of a NUMBER token; out of KRL's INT/REAL range is a syntax error."""
     t = tok.text
     where = f"{path}:{tok.line}:{tok.col}"
@@ -508,7 +508,7 @@ def _decl(s: _Stream, st, env) -> Statement:
             while s.peek() is not None and not s.at("]"):
                 t = s.next()
                 if t.kind == "NUMBER":
-                    dims.append(_num(t))
+                    dims.append(_num(t, s.path))
             s.expect("]", "']'")
             dims = tuple(dims) or (0,)
         value = None

@@ -23,9 +23,11 @@ and tracks what a KR C4 tracks for PTP timing:
   program has not set before a PTP/SPTP is assumed :data:`UNSET_PERCENT` (noted too; a routine
   walked on its own, not from a caller, starts with nothing set);
 * limits (each an :class:`~viaopt.errors.InputError` naming ``file:line:col``): overrides
-  ``0 < $VEL_AXIS, $ACC_AXIS <= 100 %`` (also in a ``WITH`` list) and ``BAS(…, v)``,
-  ``SVEL_JOINT(v)`` with ``v > 0`` (above 100 taken as 100, as bas.src does), ``PDAT.VEL``,
-  ``PDAT.ACC > 0``; ``DEF_VEL_PTP``, ``DEF_ACC_PTP``, ``DEF_APO_CPTP`` in (0, 100] %;
+  ``MIN_OVERRIDE_PERCENT <= $VEL_AXIS, $ACC_AXIS <= 100 %`` (also in a ``WITH`` list) and ``BAS(…, v)``,
+  ``SVEL_JOINT(v)`` with ``v >= MIN_OVERRIDE_PERCENT`` (above 100 taken as 100, as bas.src does),
+  ``PDAT.VEL``, ``PDAT.ACC`` alike; ``DEF_VEL_PTP``, ``DEF_ACC_PTP``, ``DEF_APO_CPTP`` in
+  [``MIN_OVERRIDE_PERCENT``, 100] %; the override each axis of a motion runs with (a product of
+  these) at least ``MIN_OVERRIDE_PERCENT`` too (named at the motion);
   ``0 <= WAIT SEC <= MAX_WAIT_S``; FOR loops unroll to at most ``MAX_UNROLLED`` statements;
 * ``SPTP`` (KSS 8.3+) is evaluated like ``PTP``.  Its ``WITH`` list, as the inline forms write it,
   applies to that motion only (KSS 8.3 programming manual, spline motions: a ``WITH`` assignment
@@ -90,6 +92,9 @@ DEFAULT_DEFS = {"DEF_VEL_PTP": 100.0, "DEF_ACC_PTP": 100.0, "DEF_APO_CPTP": 50.0
 # Before the program sets them, $VEL_AXIS/$ACC_AXIS/$APO.CPTP hold what the previous program left:
 # unknown to viaopt, 100 % assumed (noted in Program.assumptions).
 UNSET_PERCENT = 100.0
+MIN_OVERRIDE_PERCENT = 1e-3
+"""The smallest override [%] read: a 90° motion at 0.001 % of 120 °/s already takes about 21 hours, and
+smaller values (a denormal 4.9E-324 among them) underflow to a zero limit once scaled."""
 MAX_CALL_DEPTH = 8
 """Calls of the file's own routines are followed inline up to this depth."""
 
@@ -195,6 +200,8 @@ class Program:
     folds: tuple[tuple[int, int], ...] = field(default=())
     routine: str = ""
     routines: tuple[str, ...] = ()
+    #: every ``$OV_PRO = v`` the walk met with a value other than 100 %: ``(file:line:col, v [%])``
+    program_overrides: tuple[tuple[str, float], ...] = ()
 
     @property
     def text(self) -> str:
@@ -348,6 +355,20 @@ def _is_num(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+def _check_motion_overrides(path, m: dict) -> None:
+    """The per-axis ``$VEL_AXIS``/``$ACC_AXIS`` [%] a motion runs with (products of ``DEF_*`` and ``BAS``
+    arguments, each checked alone) at least :data:`MIN_OVERRIDE_PERCENT`: below it an axis' limit
+    underflows once scaled.  Unresolved (NaN) values are left to the caller's reasons."""
+    for var, key in (("$VEL_AXIS", "vel"), ("$ACC_AXIS", "acc")):
+        values = np.asarray(m[key], dtype=float)
+        low = np.flatnonzero(np.isfinite(values) & (values < MIN_OVERRIDE_PERCENT))
+        if low.size:
+            i = int(low[0])
+            raise InputError(f"{path}:{m['line']}:{m['col']}: {m['kind']}: {var}[{i + 1}] in force is "
+                             f"{values[i]:g} %: must be at least {MIN_OVERRIDE_PERCENT:g} % (the product of "
+                             "DEF_*_PTP and the BAS/PDAT overrides)")
+
+
 def _frame(value, what: str) -> tuple[np.ndarray | None, str]:
     """(4, 4) transform [m] of a FRAME-like aggregate, or (None, reason)."""
     if isinstance(value, Unresolved):
@@ -375,6 +396,7 @@ class _Interpreter:
                  routines: dict, assumptions: list):
         self.sf, self.env, self.q_min, self.q_max, self.ik, self.strict = sf, env, q_min, q_max, ik, strict
         self.block, self.routines, self.assumptions = block, routines, assumptions
+        self.program_overrides: list[tuple[str, float]] = []
         self.lines = sf.text_lines
         self.motions: list[dict] = []
         self.chains: list[list[int]] = []
@@ -411,8 +433,9 @@ class _Interpreter:
         """``DEF_*`` [% or mm] from the data files, else :data:`DEFAULT_DEFS` (noted)."""
         v = self.env.vars.get(name)
         if _is_num(v):
-            if name != "DEF_APO_CDIS" and not 0.0 < v <= 100.0:
-                raise InputError(f"{self.env.where.get(name, self.sf.path)}: {name} = {v:g}: must be in (0, 100] %")
+            if name != "DEF_APO_CDIS" and not MIN_OVERRIDE_PERCENT <= v <= 100.0:
+                raise InputError(f"{self.env.where.get(name, self.sf.path)}: {name} = {v:g}: must be in "
+                                 f"[{MIN_OVERRIDE_PERCENT:g}, 100] %")
             return float(v)
         unit = "mm" if name == "DEF_APO_CDIS" else "%"
         note = "; with $ADAP_ACC on, ACC_PTP ignores it" if name == "DEF_ACC_PTP" else ""
@@ -433,10 +456,10 @@ class _Interpreter:
             flags[idx - 1] = True
         elif idx is None or isinstance(idx, Unresolved):
             flags[:] = True
-        if _is_num(value) and not 0.0 < value <= 100.0:
-            name = var if idx is None else f"{var}[{idx}]"
-            raise InputError(f"{self.sf.path}:{st.line}:{st.col}: {name} = {value:g}: must be in (0, 100] % "
-                             "(0 < v <= 100)")
+        if _is_num(value) and not MIN_OVERRIDE_PERCENT <= value <= 100.0:
+            name = var if idx is None else f"{var}[{'…' if isinstance(idx, Unresolved) else idx}]"
+            raise InputError(f"{self.sf.path}:{st.line}:{st.col}: {name} = {value:g}: must be in "
+                             f"[{MIN_OVERRIDE_PERCENT:g}, 100] %")
         if not _is_num(value):
             if idx is None:
                 arr[:] = np.nan
@@ -474,6 +497,17 @@ class _Interpreter:
         sysvars["$TOOL"] = sysvars["$BASE"] = Unresolved(why)
         return False
 
+    def program_override(self, value, st):
+        """``$OV_PRO = value`` [%]: the program override scales every motion's speed at run time, which
+        viaopt does not emulate; 100 % is what it plans.  A numeric value other than 100 is kept in
+        :attr:`Program.program_overrides` (the evaluation refuses it), one set at run time is noted."""
+        where = f"{self.sf.path}:{st.line}:{st.col}"
+        if not _is_num(value):
+            self.assumptions.append(f"{where}: $OV_PRO set at run time (unknown here): evaluated at 100 % "
+                                    "program override")
+        elif value != 100:
+            self.program_overrides.append((where, float(value)))
+
     # ------------------------------------------------------------------ statements
 
     def do_assign(self, st):
@@ -487,6 +521,8 @@ class _Interpreter:
             self.cptp = float(value) if _is_num(value) else math.nan
         elif name == "$APO" and fpath == ("CDIS",):
             self.cdis = float(value) if _is_num(value) else math.nan
+        elif name == "$OV_PRO":
+            self.program_override(value, st)
         elif name == "PDAT_ACT" and not fpath:
             self.pdat_act = value
         elif name == "FDAT_ACT" and not fpath:
@@ -510,9 +546,9 @@ class _Interpreter:
                              f"{'acceleration' if what == '#ACC_PTP' else 'velocity'} [%] is needed, e.g. "
                              f"BAS({what},100)")
         x = arg if _is_num(arg) else math.nan
-        if what in speed and x <= 0.0:
-            raise InputError(f"{where}: BAS({what},{x:g}): the override must be > 0 % (values above 100 are "
-                             "taken as 100, as KUKA's bas.src does)")
+        if what in speed and _is_num(arg) and not x >= MIN_OVERRIDE_PERCENT:
+            raise InputError(f"{where}: BAS({what},{x:g}): the override must be at least {MIN_OVERRIDE_PERCENT:g} % "
+                             "(values above 100 are taken as 100, as KUKA's bas.src does)")
         if what in ("#INITMOV", "#VEL_PTP", "#ACC_PTP", "#PTP_DAT", "#PTP_PARAMS"):
             def_vel, def_acc = self.defaults()
         was = self.was_set
@@ -534,16 +570,18 @@ class _Interpreter:
             if what == "#PTP_DAT" and isinstance(pd, Aggregate) and pd.get("VEL") is not None:
                 v = pd.get("VEL")  # bas.src: CASE #PTP_DAT runs VEL_PTP(PDAT_ACT.VEL) before PTP_DAT()
                 if _is_num(v):
-                    if not v > 0.0:
-                        raise InputError(f"{where}: BAS(#PTP_DAT): PDAT_ACT.VEL = {v:g}: must be > 0 %")
+                    if not v >= MIN_OVERRIDE_PERCENT:
+                        raise InputError(f"{where}: BAS(#PTP_DAT): PDAT_ACT.VEL = {v:g}: must be at least "
+                                         f"{MIN_OVERRIDE_PERCENT:g} %")
                     self.vel[:] = def_vel * min(v, 100.0) / 100.0
                 else:
                     self.vel[:] = math.nan
                 was["$VEL_AXIS"][:] = True
             if isinstance(pd, Aggregate):
                 a = pd.get("ACC")
-                if _is_num(a) and not a > 0.0:
-                    raise InputError(f"{where}: BAS({what}): PDAT_ACT.ACC = {a:g}: must be > 0 %")
+                if _is_num(a) and not a >= MIN_OVERRIDE_PERCENT:
+                    raise InputError(f"{where}: BAS({what}): PDAT_ACT.ACC = {a:g}: must be at least "
+                                     f"{MIN_OVERRIDE_PERCENT:g} %")
                 if a is not None:
                     self.acc[:] = def_acc * min(a, 100.0) / 100.0 if _is_num(a) else math.nan
                 dist = pd.get("APO_DIST")
@@ -635,16 +673,17 @@ class _Interpreter:
                 arg = value.args[0] if value.args else None
                 def_vel, def_acc = self.defaults()
                 if name == "$VEL_AXIS" and value.name == "SVEL_JOINT":
-                    if _is_num(arg) and not arg > 0.0:
-                        raise InputError(f"{where}: SVEL_JOINT({arg:g}): the override must be > 0 % (values above "
-                                         "100 are taken as 100)")
+                    if _is_num(arg) and not arg >= MIN_OVERRIDE_PERCENT:
+                        raise InputError(f"{where}: SVEL_JOINT({arg:g}): the override must be at least "
+                                         f"{MIN_OVERRIDE_PERCENT:g} % (values above 100 are taken as 100)")
                     vel[:] = def_vel * min(arg, 100.0) / 100.0 if _is_num(arg) else math.nan
                     was["$VEL_AXIS"][:] = True
                     own_speed = True
                 elif name == "$ACC_AXIS" and value.name == "SACC_JOINT":
                     a = arg.get("ACC") if isinstance(arg, Aggregate) else None
-                    if _is_num(a) and not a > 0.0:
-                        raise InputError(f"{where}: SACC_JOINT(…): its PDAT's ACC = {a:g}: must be > 0 %")
+                    if _is_num(a) and not a >= MIN_OVERRIDE_PERCENT:
+                        raise InputError(f"{where}: SACC_JOINT(…): its PDAT's ACC = {a:g}: must be at least "
+                                         f"{MIN_OVERRIDE_PERCENT:g} %")
                     acc[:] = def_acc * min(a, 100.0) / 100.0 if _is_num(a) else (
                         acc if isinstance(arg, Aggregate) and a is None else math.nan)
                     if not (isinstance(arg, Aggregate) and a is None):
@@ -1075,6 +1114,7 @@ def read_program(path: str | Path, q_min=None, q_max=None, dat: str | Path | Non
 
     out = []
     for k, m in enumerate(motions):
+        _check_motion_overrides(sf.path, m)
         nxt = motions[k + 1] if k + 1 < len(motions) else None
         approx = bool(m["approx_ok"] and nxt is not None and nxt["kind"] in PTP_KINDS and nxt["chain"] == m["chain"]
                       and m["chain"] >= 0 and nxt["start"] == k and m["hold"] == 0.0)
@@ -1089,4 +1129,4 @@ def read_program(path: str | Path, q_min=None, q_max=None, dat: str | Path | Non
                              start_note=m["start_note"], overrides_writable=m["writable"]))
     return Program(path=str(src), source=sf, dat=dsf, motions=tuple(out), chains=tuple(tuple(c) for c in chains),
                    assumptions=tuple(dict.fromkeys(assumptions)), inline_form=inline, folds=tuple(folds),
-                   routine=main or "", routines=tuple(names))
+                   routine=main or "", routines=tuple(names), program_overrides=tuple(it.program_overrides))

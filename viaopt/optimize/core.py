@@ -46,7 +46,7 @@ from ..errors import InputError, PlanningError
 from ..modes import Objective
 from ..overrides import applied_overrides
 from ..planning.controller import ControllerPlanner
-from ..planning.trajectory import Motion, Planner
+from ..planning.trajectory import ZERO_LENGTH_MESSAGE, Motion, Planner
 from ..robot import dynamics as dyn
 from ..robot.model import Robot
 from .objectives import ObjectiveSpec, objective_spec, within_time
@@ -975,6 +975,12 @@ def _optimize_k(robot: Robot, q_a, original: Motion, opt: OptimizeOptions, plann
                         energy_J=e_init, cycle_energy_J=cycle_energy(e_init, t_init, prob.t_thr, robot.energy.P_hold_W),
                         inertia=prob._inertia0() if spec.solver is Objective.INERTIA else float("nan"),
                         tube_distance_m=0.0, feasible=True)  # the §5.2 reference: M at the straight line's middle
+    if np.array_equal(np.asarray(original.target, dtype=float), np.asarray(q_a, dtype=float)) or \
+            not (t_init > 0.0 and prob.initial_opt_dt[0] > 0.0):
+        # nothing moves: every objective would be relative to a zero time or energy, and any via-point
+        # only adds a motion (an inertia "improvement" from 0 s to seconds)
+        return OptimizeResult(False, False, 1, ZERO_LENGTH_MESSAGE, initial, initial, prob.nfev, 0,
+                              time.perf_counter() - t_start, spec.objective.value, prob.t_thr, [])
 
     with _candidate_pool(prob, int(opt.workers)):
         return _solve(prob, spec, initial, opt, progress, extra_starts, t_start)

@@ -45,7 +45,7 @@ def check_motions(start, motions: Sequence[Motion]) -> None:
         return
     for k, m in enumerate(motions):
         def where(k=k, m=m):
-            return f"motion {k + 1}" + (f" (line {m.line})" if m.line is not None else "")
+            return f"line {m.line}" if m.line is not None else f"motion {k + 1} of the chain"
 
         tq = np.asarray(m.target, dtype=float)
         if tq.shape != q0.shape or not np.isfinite(tq).all():
@@ -59,7 +59,8 @@ def check_motions(start, motions: Sequence[Motion]) -> None:
         if not math.isfinite(m.cptp_percent):
             raise InputError(f"{where()}: cptp_percent = {m.cptp_percent}: must be finite")
         if not 0.0 <= m.hold_s <= MAX_HOLD_S:
-            raise InputError(f"{where()}: hold_s = {m.hold_s}: must be in [0, {MAX_HOLD_S:g}] s")
+            raise InputError(f"{where()}: the hold after the motion (WAIT SEC) = {m.hold_s:g} s: must be in "
+                             f"[0, {MAX_HOLD_S:g}] s")
 
 
 def _motions_valid(q0: np.ndarray, motions: Sequence[Motion]) -> bool:
@@ -148,6 +149,10 @@ def hold_phases(t, holds) -> np.ndarray:
     for a, b in holds:
         ph[(t >= a) & (t <= b)] = PHASE_TEXT[HOLD]
     return ph
+
+
+#: why a motion whose target is its start is not optimized (the planner times it as 0 s)
+ZERO_LENGTH_MESSAGE = "zero-length motion (its target is its start): timed as 0 s, nothing to optimize"
 
 
 @dataclass(frozen=True)
