@@ -12,7 +12,7 @@ def run_calibrate(measurements: Path, robot, write: Path, *, cv: str | None = No
                   sync: str | None = None, blend_rule: str | None = None, max_nfev: int = 40, workers: int = 1,
                   progress: Callable[[str], None] | None = None) -> dict:
     """Fit ``robot``'s drive data to the measured programs, write the calibrated drive file ``write``
-    (atomically, only after it loads) and return the ``calibrate`` JSON of DESIGN.md.
+    (atomically, only after it loads) and return the ``calibrate`` JSON of docs/json.md.
 
     Parameters
     ----------

@@ -327,7 +327,7 @@ def _motion_dict(rec: MotionOptimization, objective: Objective, res: ProgramOpti
 
 
 def optimization_dict(res: ProgramOptimization, P_hold_W: float, robot=None) -> dict:
-    """The ``optimize`` JSON of DESIGN.md: totals over the program (the optimized ones are the written
+    """The ``optimize`` JSON of docs/json.md: totals over the program (the optimized ones are the written
     program's, read back), per motion figures, the via-points written, what limits each motion before
     and after (``limits_initial``/``limits_optimized``) and, with ``robot``, where its energy goes
     (``energy_breakdown`` initial/optimized, :meth:`ProgramEvaluation.breakdown`)."""

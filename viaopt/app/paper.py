@@ -42,7 +42,7 @@ def _topp_row(robot, qa, qb, time_row: dict) -> dict:
 
 def run_paper(robot, options: OptimizeOptions | None = None, trajectories=("T1", "T2", "T3", "T4"),
               objectives=OBJECTIVE_ROWS, progress: Callable[[str], None] | None = None, planner=None) -> dict:
-    """Every objective on T1–T4; returns ``{"robot", "rows": [...]}`` per DESIGN.md's ``paper`` JSON."""
+    """Every objective on T1–T4; returns ``{"robot", "rows": [...]}`` per the ``paper`` JSON of docs/json.md."""
     base = options or OptimizeOptions()
     planner = planner or ControllerPlanner()
     rows = []

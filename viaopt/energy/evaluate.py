@@ -1,4 +1,4 @@
-"""Trajectory → motor torques and speeds → grid power and energy (DESIGN.md data flow).
+"""Trajectory → motor torques and speeds → grid power and energy (the data flow of docs/architecture.md).
 
 Works with any trajectory object that has ``duration``, ``at(t)``, ``sample_times(dt)`` and
 ``phase(t)``; one that also declares :class:`TorquePath` (``joint_torques(robot, t)``) supplies its

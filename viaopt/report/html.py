@@ -1,6 +1,6 @@
 """A self-contained HTML report of an optimization (figures embedded as SVG), and PNG figures.
 
-The report receives already computed data (DESIGN.md: ``report`` reads results): per optimized
+The report receives already computed data (docs/architecture.md: ``report`` reads results): per optimized
 motion the ``optimize`` JSON's entry (every number the report prints comes from it: the table,
 the figure titles, the explanation), the initial and the optimized evaluation (samples, powers) to
 draw, the robot limits, TCP paths and arm poses, and the program text before and after.  Figures,

@@ -1,7 +1,7 @@
 """Free functions on a :class:`~viaopt.robot.model.Robot`: inverse dynamics, motor torques,
 forward kinematics, energies and the operational-space inertia.
 
-Conventions (DESIGN.md, paper eq. 2–4): joint angles in the robot's own convention [rad];
+Conventions (docs/model.md, paper eq. 2–4): joint angles in the robot's own convention [rad];
 motor speed ``omega = u_G * qd`` [rad/s]; motor torque [N·m]
 
     tau = (M q̈ + c + g − tau_cb) / u_G + J_m u_G q̈ + f_c sgn(omega) + f_v omega
