@@ -18,6 +18,8 @@ from ..errors import InputError
 from ..krl import Program, read_program
 from ..planning.trajectory import MAX_HOLD_S, ZERO_LENGTH_MESSAGE, Motion
 
+#: why a chain's first motion is not timed
+START_REASON = "the robot starts here (where it comes from is not known, so this motion is not timed)"
 #: share of the motion's distance [%] that ``$APO.CPTP`` may take (KSS: 1 … 100)
 CPTP_RANGE = (1.0, 100.0)
 
@@ -165,8 +167,7 @@ def adapt(prog: Program) -> tuple[tuple[Chain, ...], tuple[dict, ...], tuple[str
             chains.append(Chain(start=start, motions=tuple(out)))
     starts = {c[0] for c in prog.chains}
     skipped = tuple({"number": k + 1, "line": m.line, "kind": m.kind,
-                     "reason": ("the start point: its own start is not known, so it is not timed" if k in starts
-                                else (m.reason or "not evaluated"))}
+                     "reason": (START_REASON if k in starts else (m.reason or "not evaluated"))}
                     for k, m in enumerate(prog.motions) if k not in evaluated)
     return tuple(chains), skipped, tuple(dict.fromkeys(notes))
 
