@@ -157,7 +157,7 @@ def test_regression_non_utf8_byte_names_file_line_column_and_byte(tmp_path):
     ("max_jerk_deg_s3", "1e308", "deg/s^3", "A1 max_jerk", "above 1e+10 deg/s^3"),
     ("max_acceleration_deg_s2", "4.9e-324", "deg/s^2", "A1 max_acceleration", "below 0.001 deg/s^2"),
     ("max_velocity_deg_s", "1e-320", "deg/s", "A1 max_velocity", "below 0.001 deg/s"),
-    ("gear_ratio", "1e300", "-", "A1 gear ratio", "above 100000 -"),
+    ("gear_ratio", "1e300", "", "A1 gear ratio", "above 100000 (accepted"),
     ("max_motor_torque_Nm", "1e-310", "N*m", "A1 max_motor_torque", "below 1e-06 N*m"),
     ("torque_constant_Nm_per_A", "1e-300", "N*m/A", "A1 torque constant", "below 1e-06 N*m/A"),
 ])
@@ -175,7 +175,8 @@ def test_regression_axis_limit_outside_sane_range_names_file_key_axis_limit_and_
     with pytest.raises(RobotFileError) as e:
         load_robot(robot_file=f)
     msg = str(e.value)
-    assert msg.startswith(f"{f}: axes[0].{key} = {float(value)!r} {unit}: {what} is {bound}"), msg
+    u = f" {unit}" if unit else ""
+    assert msg.startswith(f"{f}: axes[0].{key} = {float(value)!r}{u}: {what} is {bound}"), msg
     assert msg.endswith(f"(line {line})"), msg
 
 
@@ -294,3 +295,11 @@ def test_regression_toml_integer_beyond_the_float_range_is_a_robot_file_error(tm
     f = _robot_file(tmp_path, _kr210_text().replace("gear_ratio = 250.0", f"gear_ratio = {value}", 1))
     with pytest.raises(RobotFileError, match=expect):
         load_robot(robot_file=f)
+
+
+def test_regression_signed_limit_beyond_its_magnitude_names_both_signs():
+    d = _doc()
+    d["axes"][0]["min_deg"] = -1e308
+    with pytest.raises(RobotFileError, match=r"axes\[0\]\.min_deg = -1e\+308 deg: A1 lower limit is beyond ±36000 deg "
+                                             r"\(accepted: -36000 to 36000 deg; -1\.74533e\+306 rad after conversion"):
+        robot_from_dict(d, DATA_DIR / "kr210.toml")

@@ -517,7 +517,7 @@ class _Reader:
             that the products, reciprocals and powers of the planner and the energy model cannot
             overflow, underflow to 0 or give NaN.
         unit : str
-            The file's unit, for the message (``deg/s^3``, ``N*m``...).
+            The file's unit, for the message (``deg/s^3``, ``N*m``...; empty for a ratio).
         what : str
             What the value is (``A1 max_jerk``), for the message.
         scale : float
@@ -539,19 +539,21 @@ class _Reader:
         """
         v = self.num(key, default, positive=not (zero or signed), nonneg=zero and not signed)
         si = v * scale
-        si_unit = unit.replace("deg", "rad") if scale != 1.0 else unit
-        conv = f"; {si:g} {si_unit} after conversion to SI" if scale != 1.0 else ""
+        u = f" {unit}" if unit else ""
+        si_unit = u.replace("deg", "rad") if scale != 1.0 else u
+        conv = f"; {si:g}{si_unit} after conversion to SI" if scale != 1.0 else ""
         lo, hi = sane
         if signed:
-            rng = f"accepted: -{hi:g} to {hi:g} {unit}"
+            if abs(v) > hi:
+                raise self.fail(key, f"= {v!r}{u}: {what} is beyond ±{hi:g}{u} (accepted: -{hi:g} to {hi:g}{u}{conv})")
         else:
-            rng = f"accepted: {'0 or ' if zero else ''}{lo:g} to {hi:g} {unit}"
-        if abs(v) > hi:
-            raise self.fail(key, f"= {v!r} {unit}: {what} is above {hi:g} {unit} ({rng}{conv})")
-        if not signed and not (zero and v == 0.0) and v < lo:
-            raise self.fail(key, f"= {v!r} {unit}: {what} is below {lo:g} {unit} ({rng}{conv})")
+            rng = f"accepted: {'0 or ' if zero else ''}{lo:g} to {hi:g}{u}"
+            if v > hi:
+                raise self.fail(key, f"= {v!r}{u}: {what} is above {hi:g}{u} ({rng}{conv})")
+            if not (zero and v == 0.0) and v < lo:
+                raise self.fail(key, f"= {v!r}{u}: {what} is below {lo:g}{u} ({rng}{conv})")
         if not math.isfinite(si) or (v != 0.0 and abs(si) < sys.float_info.min):
-            raise self.fail(key, f"= {v!r} {unit}: {what} is {si!r} {si_unit} after conversion to SI, "
+            raise self.fail(key, f"= {v!r}{u}: {what} is {si!r}{si_unit} after conversion to SI, "
                                  "which underflows: not a usable value (write 0)")
         return si
 
@@ -764,7 +766,7 @@ SANE = {
     "max_velocity_deg_s": (1e-3, 1e5, "deg/s"),
     "max_acceleration_deg_s2": (1e-3, 1e7, "deg/s^2"),
     "max_jerk_deg_s3": (1e-3, 1e10, "deg/s^3"),
-    "gear_ratio": (1e-3, 1e5, "-"),
+    "gear_ratio": (1e-3, 1e5, ""),
     "rotor_inertia_kgm2": (1e-12, 1e3, "kg*m^2"),
     "max_motor_torque_Nm": (1e-6, 1e6, "N*m"),
     "max_gear_torque_Nm": (1e-6, 1e8, "N*m"),
