@@ -132,8 +132,8 @@ def mutate_program(rng: random.Random, data: bytes) -> tuple[bytes, str]:
             if spans:
                 a, b = rng.choice(spans)
                 new = rng.choice(SPECIAL_NUMBERS) if op == "special_number" else \
-                    str(rng.choice([rng.uniform(-400, 400), rng.randint(-10**6, 10**6), 10.0 ** rng.randint(-330, 330)]))\
-                    .encode()
+                    rng.choice([repr(rng.uniform(-400, 400)), str(rng.randint(-10**6, 10**6)),
+                                f"{rng.choice('123456789')}E{rng.randint(-330, 330)}"]).encode()
                 data = data[:a] + new + data[b:]
         elif op == "special_line":
             lines.insert(i, rng.choice(SPECIAL_LINES) + rng.choice([b"\n", b"\r\n"]))
@@ -215,9 +215,17 @@ def mutate_robot(rng: random.Random, text: bytes) -> tuple[bytes, str]:
     for _ in range(rng.randint(1, 3)):
         lines = _lines(text)
         i = rng.randrange(len(lines))
-        op = rng.choice(["value", "value", "value", "value", "del_line", "dup_line", "swap_lines", "flip",
-                         "non_utf8", "truncate", "unknown_key", "string", "controller", "table", "array"])
-        if op == "value":
+        op = rng.choice(["value", "value", "value", "value", "scale", "scale", "scale", "scale", "del_line",
+                         "dup_line", "swap_lines", "flip", "non_utf8", "truncate", "unknown_key", "string",
+                         "controller", "table", "array"])
+        if op == "scale":  # a plausible robot: one number scaled by 10^U(-3, 3), mostly still loadable
+            spans = [mm.span(2) for mm in re.finditer(rb"(?m)^(\s*[A-Za-z_0-9]+\s*=\s*)(-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)",
+                                                       b"".join(lines))]
+            if spans:
+                data = b"".join(lines)
+                a, b = rng.choice(spans)
+                lines = [data[:a] + repr(float(data[a:b]) * 10.0 ** rng.uniform(-3, 3)).encode() + data[b:]]
+        elif op == "value":
             ks = [k for k, ln in enumerate(lines) if re.match(rb"\s*[A-Za-z_0-9]+\s*=", ln)]
             if ks:
                 k = rng.choice(ks)
@@ -274,10 +282,11 @@ def mutate_robot(rng: random.Random, text: bytes) -> tuple[bytes, str]:
 # ----------------------------------------------------------------------------- one mutant
 
 
-def plan_mutant(seed: int, n: int, optimize_every: int) -> dict:
-    """What mutant ``n`` of ``seed`` is: its kind, source files and mutated bytes (deterministic)."""
+def plan_mutant(seed: int, n: int, optimize_every: int, robot_share: float = 0.2) -> dict:
+    """What mutant ``n`` of ``seed`` is: its kind, source files and mutated bytes (deterministic); a share
+    ``robot_share`` of the mutants are robot files."""
     rng = random.Random(seed * 1_000_003 + n)
-    if rng.random() < 0.2:
+    if rng.random() < robot_share:
         robots = robot_corpus()
         f = robots[rng.randrange(len(robots))]
         data, what = mutate_robot(rng, f.read_bytes())
@@ -404,13 +413,13 @@ def _top_frame(tb) -> str:
     return f"{rel}:{f.lineno} {f.name}"
 
 
-def run_mutant(seed: int, n: int, optimize_every: int, timeout: float) -> dict:
+def run_mutant(seed: int, n: int, optimize_every: int, timeout: float, robot_share: float = 0.2) -> dict:
     """Write mutant ``n``'s files to this worker's folder, run it under a SIGALRM timeout, classify it."""
     import faulthandler
 
     from viaopt.errors import ViaoptError
 
-    m = plan_mutant(seed, n, optimize_every)
+    m = plan_mutant(seed, n, optimize_every, robot_share)
     d = _STATE["tmp"] / "m"
     shutil.rmtree(d, ignore_errors=True)
     d.mkdir(parents=True)
@@ -450,9 +459,10 @@ def run_mutant(seed: int, n: int, optimize_every: int, timeout: float) -> dict:
 # ----------------------------------------------------------------------------- reporting
 
 
-def snippet(seed: int, n: int, optimize_every: int, width: int = 160, max_lines: int = 12) -> str:
+def snippet(seed: int, n: int, optimize_every: int, robot_share: float = 0.2, width: int = 160,
+            max_lines: int = 12) -> str:
     """The mutant's changed lines (a unified diff, long lines cut) as a reproducer snippet."""
-    m = plan_mutant(seed, n, optimize_every)
+    m = plan_mutant(seed, n, optimize_every, robot_share)
     name = m["source"].name if m["kind"] == "robot" else m["mutated"].name
     new = m["files"][name]
     a = m["base"].decode("utf-8", "backslashreplace").splitlines()
@@ -464,9 +474,9 @@ def snippet(seed: int, n: int, optimize_every: int, width: int = 160, max_lines:
     return "\n".join(diff)
 
 
-def dump(seed: int, n: int, optimize_every: int, out: Path) -> list[Path]:
+def dump(seed: int, n: int, optimize_every: int, out: Path, robot_share: float = 0.2) -> list[Path]:
     """Write mutant ``n``'s files (and, for a robot file, its URDFs) to ``out``."""
-    m = plan_mutant(seed, n, optimize_every)
+    m = plan_mutant(seed, n, optimize_every, robot_share)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for name, data in m["files"].items():
@@ -518,9 +528,10 @@ class Tally:
                 f = self.findings[key] = {
                     "class": c, "type": r["type"], "top_frame": r.get("frame"), "count": 0, "first_mutant": r["n"],
                     "kind": r["kind"], "source": r["source"], "mutation": r["what"], "message": r.get("message"),
-                    "time_s": round(r["time_s"], 3), "reproducer": snippet(a.seed, r["n"], a.optimize_every),
+                    "time_s": round(r["time_s"], 3), "reproducer": snippet(a.seed, r["n"], a.optimize_every, a.robot_share),
                     "write_mutant": f"python benchmarks/fuzz_inputs.py --seed {a.seed} --optimize-every "
-                                    f"{a.optimize_every} --only {r['n']} --dump /tmp/mutant_{r['n']}"}
+                                    f"{a.optimize_every} --robot-share {a.robot_share} --only {r['n']} "
+                                    f"--dump /tmp/mutant_{r['n']}"}
             f["count"] += 1
         if time.perf_counter() - self.last_write > 5.0:
             self.write()
@@ -529,6 +540,7 @@ class Tally:
         wall = time.perf_counter() - self.t0
         grouped = {c: [f for f in self.findings.values() if f["class"] == c] for c in ("INTERNAL", "SLOW", "NULL")}
         return {"n": self.args.n, "done": self.done, "final": final, "seed": self.args.seed, "jobs": self.args.jobs,
+                "robot_share": self.args.robot_share,
                 "timeout_s": self.args.timeout, "optimize_every": self.args.optimize_every,
                 "wall_time_s": round(wall, 1), "mutants_per_s": round(self.done / wall, 2) if wall > 0 else None,
                 "counts": self.counts, "counts_by_kind": self.by_kind,
@@ -552,7 +564,7 @@ def _pool(args, jobs: int) -> ProcessPoolExecutor:
 
 def _lost(args, n: int) -> dict:
     """The record of mutant ``n`` whose worker ended (hard timeout in compiled code, or a crash)."""
-    m = plan_mutant(args.seed, n, args.optimize_every)
+    m = plan_mutant(args.seed, n, args.optimize_every, args.robot_share)
     return {"n": n, "kind": m["kind"], "source": str(m["source"].relative_to(ROOT)), "what": m["what"], "cls": "SLOW",
             "type": "worker ended", "frame": f"hard timeout ({args.hard_timeout:g} s) or crash",
             "time_s": args.hard_timeout}
@@ -572,7 +584,8 @@ def run(args) -> dict:
             while (todo or pending) and not lost:
                 while todo and len(pending) < 4 * args.jobs:
                     n = todo.pop()
-                    pending[pool.submit(run_mutant, args.seed, n, args.optimize_every, args.timeout)] = n
+                    pending[pool.submit(run_mutant, args.seed, n, args.optimize_every, args.timeout,
+                                        args.robot_share)] = n
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for fut in done:
                     n = pending.pop(fut)
@@ -586,7 +599,8 @@ def run(args) -> dict:
         for n in sorted(lost):
             solo = _pool(args, 1)
             try:
-                tally.add(solo.submit(run_mutant, args.seed, n, args.optimize_every, args.timeout).result())
+                tally.add(solo.submit(run_mutant, args.seed, n, args.optimize_every, args.timeout,
+                                      args.robot_share).result())
             except BrokenProcessPool:
                 tally.add(_lost(args, n))
             finally:
@@ -606,17 +620,20 @@ def main(argv=None) -> int:
                     help="end a worker stuck this long in compiled code (default 60 s)")
     ap.add_argument("--optimize-every", type=int, default=100,
                     help="every k-th program mutant also through optimize (default 100; 0: none)")
+    ap.add_argument("--robot-share", type=float, default=0.2, help="share of robot-file mutants (default 0.2)")
     ap.add_argument("--findings", default="/tmp/fuzz_findings.json", help="findings file, rewritten as they come")
     ap.add_argument("--only", type=int, default=None, help="run (or with --dump write) only this mutant")
     ap.add_argument("--dump", type=Path, default=None, help="with --only: write the mutant's files here")
     args = ap.parse_args(argv)
     if args.only is not None:
         if args.dump is not None:
-            print(json.dumps({"written": [str(p) for p in dump(args.seed, args.only, args.optimize_every, args.dump)],
-                              "snippet": snippet(args.seed, args.only, args.optimize_every)}, indent=2))
+            files = dump(args.seed, args.only, args.optimize_every, args.dump, args.robot_share)
+            print(json.dumps({"written": [str(p) for p in files],
+                              "snippet": snippet(args.seed, args.only, args.optimize_every, args.robot_share)},
+                             indent=2))
             return 0
         _worker_init(args.hard_timeout)
-        r = run_mutant(args.seed, args.only, args.optimize_every, args.timeout)
+        r = run_mutant(args.seed, args.only, args.optimize_every, args.timeout, args.robot_share)
         print(json.dumps(r, indent=2))
         return 0
     res = run(args)
