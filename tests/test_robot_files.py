@@ -184,7 +184,7 @@ def test_regression_axis_limit_outside_sane_range_names_file_key_axis_limit_and_
     ("box_m = [0.5, 0.3, 0.3]", "box_m = [1e308, 0.3, 0.3]",
      "payload.box_m = [1e+308, 0.3, 0.3]: payload block edge component 1 = 1e+308 m is above 100 m"),
     ("P_brk_W = 80.0", "P_brk_W = 1e308", "energy.P_brk_W = 1e+308 W: brake power is above 1e+06 W"),
-    ("P_l_DC_W = 763.29", "P_l_DC_W = 1e-320", "energy.P_l_DC_W = 1e-320 W: constant DC-bus losses is below 1e-06 W"),
+    ("P_l_DC_W = 763.29", "P_l_DC_W = 1e-320", "energy.P_l_DC_W = 1e-320 W: constant DC-bus losses is below 1e-30 W"),
     ("mass_kg = 200.0", "mass_kg = 1e300", "payload.mass_kg = 1e+300 kg: payload mass is above 100000 kg"),
     ("com_m = [0.1002, 0.0, 0.0]", "com_m = [0.1, 5e-324, 0.0]", "payload.com_m = [0.1, 5e-324, 0.0]: payload "
                                                                  "centre of mass component 2 = 5e-324 m is subnormal"),

@@ -759,6 +759,9 @@ def _check_keys(p: str, table, schema: str, where: str) -> None:
 # planner's and the energy model's products, reciprocals and powers of them (jerk², A³/J², the
 # normalized limits over a 1e-9 rad motion, 3600 s holds at the constant powers) stay finite and
 # nonzero.  A value outside is an error naming the file, the key, the value, the bound and the line.
+# A quantity that may be 0 and only multiplies (friction, inertias, powers, masses) has 1e-30 as its
+# lower bound for a nonzero value: that only keeps subnormal numbers out, and a fitted negligible value
+# (1e-20 N*m*s/rad from a least-squares fit) stays accepted as the near-zero it is.
 SANE = {
     "offset_deg": (0.0, 360.0, "deg"),
     "min_deg": (0.0, 36000.0, "deg"),
@@ -767,30 +770,30 @@ SANE = {
     "max_acceleration_deg_s2": (1e-3, 1e7, "deg/s^2"),
     "max_jerk_deg_s3": (1e-3, 1e10, "deg/s^3"),
     "gear_ratio": (1e-3, 1e5, ""),
-    "rotor_inertia_kgm2": (1e-12, 1e3, "kg*m^2"),
+    "rotor_inertia_kgm2": (1e-30, 1e3, "kg*m^2"),
     "max_motor_torque_Nm": (1e-6, 1e6, "N*m"),
     "max_gear_torque_Nm": (1e-6, 1e8, "N*m"),
     "temperature_C": (0.0, 1000.0, "degC"),
-    "coulomb_Nm": (1e-12, 1e5, "N*m"),
-    "viscous_Nms": (1e-15, 1e5, "N*m*s/rad"),
+    "coulomb_Nm": (1e-30, 1e5, "N*m"),
+    "viscous_Nms": (1e-30, 1e5, "N*m*s/rad"),
     "torque_constant_Nm_per_A": (1e-6, 1e4, "N*m/A"),
-    "winding_resistance_ohm": (1e-9, 1e6, "ohm"),
-    "mass_kg": (1e-6, 1e5, "kg"),
+    "winding_resistance_ohm": (1e-30, 1e6, "ohm"),
+    "mass_kg": (1e-30, 1e5, "kg"),
     "com_m": (0.0, 100.0, "m"),
     "box_m": (0.0, 100.0, "m"),
     "inertia_kgm2": (0.0, 1e6, "kg*m^2"),
     "gravity_m_s2": (0.0, 1000.0, "m/s^2"),
-    "P_l_grid_W": (1e-6, 1e6, "W"),
-    "P_l_DC_W": (1e-6, 1e6, "W"),
-    "P_brk_W": (1e-6, 1e6, "W"),
-    "dc_capacitance_F": (1e-12, 1e3, "F"),
+    "P_l_grid_W": (1e-30, 1e6, "W"),
+    "P_l_DC_W": (1e-30, 1e6, "W"),
+    "P_brk_W": (1e-30, 1e6, "W"),
+    "dc_capacitance_F": (1e-30, 1e3, "F"),
     "dc_voltage_V": (1e-3, 1e5, "V"),
     "dc_voltage_max_V": (1e-3, 1e5, "V"),
     "pivot_m": (0.0, 100.0, "m"),
     "attach_radius_m": (1e-6, 100.0, "m"),
     "attach_angle_deg": (0.0, 360.0, "deg"),
-    "s0_m": (1e-6, 100.0, "m"),
-    "F0_N": (1e-6, 1e8, "N"),
+    "s0_m": (1e-30, 100.0, "m"),
+    "F0_N": (1e-30, 1e8, "N"),
     "k_N_per_m": (0.0, 1e9, "N/m"),
 }
 _DEG = math.pi / 180.0
