@@ -413,6 +413,14 @@ def _top_frame(tb) -> str:
     return f"{rel}:{f.lineno} {f.name}"
 
 
+def _stages(tb) -> tuple[str, str]:
+    """(the outermost viaopt function, ``file:line function`` of the innermost) of a traceback."""
+    frames = [f for f in traceback.extract_tb(tb) if "/viaopt/" in f.filename.replace(os.sep, "/")]
+    if not frames:
+        return "the fuzzer", "?"
+    return frames[0].name, _top_frame(tb)
+
+
 def run_mutant(seed: int, n: int, optimize_every: int, timeout: float, robot_share: float = 0.2) -> dict:
     """Write mutant ``n``'s files to this worker's folder, run it under a SIGALRM timeout, classify it."""
     import faulthandler
@@ -437,8 +445,9 @@ def run_mutant(seed: int, n: int, optimize_every: int, timeout: float, robot_sha
         signal.setitimer(signal.ITIMER_REAL, 0)
         bad = non_finite_figures(res)
         out.update(cls="NULL", type="null figure", frame=", ".join(bad[:4])) if bad else out.update(cls="result")
-    except _Timeout:
-        out.update(cls="SLOW", type="timeout", frame=f"more than {timeout:g} s")
+    except _Timeout as e:
+        stage, inner = _stages(e.__traceback__)
+        out.update(cls="SLOW", type=f"timeout in {stage}", frame=f"more than {timeout:g} s, stopped in {inner}")
         _forget_state()  # the interrupted code may have left a cache half-built
     except ViaoptError as e:
         signal.setitimer(signal.ITIMER_REAL, 0)
@@ -520,8 +529,7 @@ class Tally:
             self.slowest = {"time_s": round(r["time_s"], 3), "n": r["n"], "kind": r["kind"], "source": r["source"],
                             "what": r["what"], "class": c}
         if c in ("INTERNAL", "SLOW", "NULL"):
-            ops = "+".join(sorted(set(r["what"].replace("dat:", "").split("+"))))
-            key = f"{c} | {r['type']} | {r.get('frame', '')}" if c != "SLOW" else f"SLOW | {r['kind']} | {ops}"
+            key = f"{c} | {r['type']} | {r.get('frame', '')}" if c != "SLOW" else f"SLOW | {r['kind']} | {r['type']}"
             f = self.findings.get(key)
             if f is None:
                 a = self.args
