@@ -395,6 +395,6 @@ def test_regression_sample_count_is_capped(kr210):
     from viaopt.planning import motion
 
     r = ControllerPlanner(policy="none").plan(kr210, np.radians([0, -90, 90, 0, 0, 0]),
-                                              [motion(np.radians([40, -70, 80, 10, 20, 0]), hold_s=3000.0)])
+                                              [motion(np.radians([40, -70, 80, 10, 20, 0]))])
     with pytest.raises(PlanningError, match="samples: at most 2000000"):
-        evaluate_trajectory(kr210, r.trajectory, dt=1e-4)
+        evaluate_trajectory(kr210, r.trajectory, dt=1e-7)

@@ -174,3 +174,28 @@ def test_property_cp1252_fallback_decodes_as_byte_by_byte(data):
     except UnicodeDecodeError:
         expected, expected_encoding = _decode_reference(data), "cp1252"
     assert (text, encoding) == (expected, expected_encoding)
+
+
+def test_comparison_a_hold_sampled_by_its_two_ends_gives_the_energy_of_dt_sampling(kr210):
+    """A hold is sampled with one interval (an hour's WAIT SEC cost 900 000 samples before): the robot
+    stands still there, so the energy equals that of the hold sampled every dt."""
+    from viaopt.energy import evaluate_trajectory
+    from viaopt.planning import ControllerPlanner
+    from viaopt.planning.trajectory import piecewise_times
+
+    a, b = np.radians([0, -90, 90, 0, 0, 0]), np.radians([40, -70, 80, 10, 20, 0])
+    r = ControllerPlanner().plan(kr210, a, [motion(b, hold_s=2.5), motion(a, approximate=True),
+                                            motion(b, hold_s=1.25)])
+    traj = r.trajectory
+    coarse = traj.sample_times(0.004)
+    fine = piecewise_times(traj.events(), 0.004)  # every piece, holds included, at dt
+    assert coarse.size < fine.size - 900  # the 3.75 s of holds: ~940 samples fewer
+    for h in traj.holds:
+        inside = np.linspace(h.t0, h.t1, 50)
+        q, qd, qdd = traj.at(inside)
+        assert np.all(qd == 0.0) and np.all(qdd == 0.0) and np.all(q == q[0])
+    e_coarse = evaluate_trajectory(kr210, traj, dt=0.004)
+    e_fine = evaluate_trajectory(kr210, traj, dt=0.004, times=fine)
+    assert e_coarse.energy_J == pytest.approx(e_fine.energy_J, rel=1e-12)
+    assert e_coarse.energy.E_resistor_J == pytest.approx(e_fine.energy.E_resistor_J, rel=1e-12, abs=1e-9)
+    assert e_coarse.energy.E_by_phase_J == pytest.approx(e_fine.energy.E_by_phase_J, rel=1e-12, abs=1e-9)

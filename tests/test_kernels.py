@@ -430,16 +430,17 @@ def test_comparison_compiled_grid_energy_against_numpy_bit_for_bit(monkeypatch, 
 @needs_kernels
 def test_comparison_compiled_sample_times_against_numpy_bit_for_bit(paper, monkeypatch, spy):
     """sample_grid (a trajectory's phase-locked sample times) gives SegmentTrajectory.sample_times'
-    NumPy times byte for byte at spacings from 0.3 ms to 1 s, with holds; a bad spacing raises the same
-    InputError on both paths."""
+    NumPy times byte for byte at spacings from 0.3 ms to 1 s; a bad spacing raises the same InputError on
+    both paths.  (A trajectory with holds samples each hold with one interval, by NumPy alone: see
+    test_input_guards.)"""
     from viaopt import _native
     from viaopt.errors import InputError
 
     robot = load_robot("kr210")
     checked = 0
     for start, motions in _random_chains(robot, paper, 13):
-        motions = [replace(m, hold_s=0.25) if k == len(motions) - 1 else m for k, m in enumerate(motions)]
         tr = ControllerPlanner().plan(robot, start, motions).trajectory
+        assert not tr.holds
         for dt in (1.0, 0.016, 0.004, 0.0037, 0.001, 0.0003):
             before = spy.answers.get("sample_grid", 0)
             got = tr.sample_times(dt)

@@ -84,9 +84,14 @@ def _motions_valid(q0: np.ndarray, motions: Sequence[Motion]) -> bool:
     return all(math.isfinite(m.cptp_percent) and 0.0 <= m.hold_s <= MAX_HOLD_S for m in motions)
 
 
-def piecewise_times(events, dt: float) -> np.ndarray:
+def piecewise_times(events, dt: float, still=()) -> np.ndarray:
     """Sample times [s]: every piece between consecutive (sorted, unique) events gets
-    ``ceil(length/dt)`` equal intervals, so samples are locked to the events."""
+    ``ceil(length/dt)`` equal intervals, so samples are locked to the events.
+
+    ``still``: ``(t0, t1)`` intervals [s] in which the robot stands still (holds): a piece inside one
+    gets a single interval, since every sampled quantity is constant there and the piecewise-linear
+    energy integral of a constant is exact with its two ends (an hour's hold costs two samples, not
+    900 000)."""
     ev = np.asarray(events, dtype=float).ravel()
     if not (ev.size < 2 or bool(np.all(ev[1:] > ev[:-1]))):  # (already sorted and unique: as is)
         ev = np.unique(ev)
@@ -97,13 +102,18 @@ def piecewise_times(events, dt: float) -> np.ndarray:
 
         raise InputError(f"sample spacing dt = {dt} s and event times must be finite and positive")
     lengths = np.diff(ev)
-    total = float(np.sum(np.ceil(lengths / dt)))
+    wanted = np.ceil(lengths / dt)
+    for t0, t1 in still:
+        wanted[(ev[:-1] >= t0) & (ev[1:] <= t1)] = 1.0
+    total = float(np.sum(wanted))
     if total > MAX_SAMPLES:
         from ..errors import PlanningError
 
         raise PlanningError(f"a {ev[-1] - ev[0]:.6g} s trajectory at dt = {dt:g} s needs {total:.3g} samples: at most "
                             f"{MAX_SAMPLES} are evaluated (use a larger dt or shorter holds)")
     counts = np.maximum(1, np.ceil(lengths / dt - 1e-9).astype(int))
+    for t0, t1 in still:
+        counts[(ev[:-1] >= t0) & (ev[1:] <= t1)] = 1
     # sample j of piece i (of c_i intervals) at ev_i + L_i (j / c_i), all pieces at once
     piece = np.repeat(np.arange(counts.size), counts)
     c = counts[piece]
@@ -465,8 +475,11 @@ class SegmentTrajectory:
         """Phase-locked sample times [s].
 
         Each piece between consecutive events gets ``ceil(length/dt)`` equal intervals, so samples
-        move continuously with the profile's phase boundaries instead of snapping to a fixed grid.
+        move continuously with the profile's phase boundaries instead of snapping to a fixed grid; a
+        hold, where the robot stands still, gets one (:func:`piecewise_times`).
         """
+        if self.holds:
+            return piecewise_times(self.events(), dt, still=[(h.t0, h.t1) for h in self.holds])
         if _native.kernels is not None:  # compiled: the same times, bit for bit
             out = _native.kernels.sample_grid(self._raw_events(), float(self.duration), float(dt), float(MAX_SAMPLES))
             if out is not None:
