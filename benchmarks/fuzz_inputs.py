@@ -10,7 +10,9 @@ Every mutant is run in-process, as the command line runs it:
 * a robot-file mutant (``viaopt/robot/data/*.toml``, ``examples/robots/*.toml``, their URDFs beside
   it): ``load_robot`` and ``describe`` (``viaopt robots``), then ``examples/T1.src`` evaluated on it.
 
-Each outcome is one class: ``result`` (every figure of the result finite and not None), ``input_error``
+Each outcome is one class: ``result`` (every figure of the result finite and not None; the ``optimize`` JSON's ``t_thr_s``/``initial``/``optimized``
+of a motion it did not optimize, null by design with the reason in its ``message``, are only counted,
+as ``not_optimized_nulls``), ``input_error``
 (an :class:`~viaopt.errors.InputError`, :class:`~viaopt.errors.PlanningError` or
 :class:`~viaopt.errors.RobotFileError` with a message), ``NULL`` (a result with a non-finite or None
 figure: the JSON would hold ``null``), ``INTERNAL`` (any other exception, or a viaopt error without a
@@ -347,6 +349,27 @@ def _kr210():
     return _STATE["kr210"]
 
 
+#: the ``optimize`` JSON's keys that are null, by design, for a motion the optimizer did not run on (its
+#: ``message`` says why): counted apart (``not_optimized_nulls``), not as NULL
+NOT_OPTIMIZED_NULLS = ("t_thr_s", "initial", "optimized")
+
+
+def _not_optimized(motion: dict) -> bool:
+    """A motion record of the ``optimize`` JSON without an optimization result (none was run for it)."""
+    return "evaluations" in motion and motion.get("evaluations") == 0 and "claimed" not in motion \
+        and motion.get("improved") is False and bool(motion.get("message"))
+
+
+def not_optimized_nulls(obj) -> int:
+    """How many ``None`` of :data:`NOT_OPTIMIZED_NULLS` the result's not-optimized motion records hold."""
+    if isinstance(obj, dict):
+        own = sum(1 for k in NOT_OPTIMIZED_NULLS if k in obj and obj[k] is None) if _not_optimized(obj) else 0
+        return own + sum(not_optimized_nulls(v) for v in obj.values())
+    if isinstance(obj, (list, tuple)):
+        return sum(not_optimized_nulls(v) for v in obj)
+    return 0
+
+
 def non_finite_figures(obj, path: str = "") -> list[str]:
     """Paths of the figures in a JSON-like result that would print as ``null``: non-finite numbers, and
     ``None`` under a key that names a figure (a unit suffix or a ratio)."""
@@ -356,6 +379,8 @@ def non_finite_figures(obj, path: str = "") -> list[str]:
     out = []
     if isinstance(obj, dict):
         for k, v in obj.items():
+            if v is None and k in NOT_OPTIMIZED_NULLS and _not_optimized(obj):
+                continue
             if v is None and figure.search(str(k)):
                 out.append(f"{path}.{k}")
             else:
@@ -444,6 +469,7 @@ def run_mutant(seed: int, n: int, optimize_every: int, timeout: float, robot_sha
         res = _pipeline(m, d)
         signal.setitimer(signal.ITIMER_REAL, 0)
         bad = non_finite_figures(res)
+        out["not_optimized_nulls"] = not_optimized_nulls(res)
         out.update(cls="NULL", type="null figure", frame=", ".join(bad[:4])) if bad else out.update(cls="result")
     except _Timeout as e:
         stage, inner = _stages(e.__traceback__)
@@ -507,6 +533,7 @@ class Tally:
         self.input_types: dict[str, int] = {}
         self.slowest = {"time_s": 0.0}
         self.times: dict[str, dict] = {}
+        self.not_optimized_nulls = 0
         self.findings: dict[str, dict] = {}
         self.t0 = time.perf_counter()
         self.done = 0
@@ -518,6 +545,7 @@ class Tally:
         self.counts[c] += 1
         k = self.by_kind.setdefault(r["kind"], {x: 0 for x in CLASSES})
         k[c] += 1
+        self.not_optimized_nulls += r.get("not_optimized_nulls", 0)
         if c == "input_error":
             self.input_types[r["type"]] = self.input_types.get(r["type"], 0) + 1
         t = self.times.setdefault(r["kind"], {"mutants": 0, "total_s": 0.0, "over_1_s": 0, "over_5_s": 0})
@@ -553,7 +581,7 @@ class Tally:
                 "wall_time_s": round(wall, 1), "mutants_per_s": round(self.done / wall, 2) if wall > 0 else None,
                 "counts": self.counts, "counts_by_kind": self.by_kind,
                 "input_error_types": dict(sorted(self.input_types.items(), key=lambda kv: -kv[1])),
-                "slowest": self.slowest,
+                "slowest": self.slowest, "not_optimized_nulls": self.not_optimized_nulls,
                 "time_by_kind": {k: {**v, "total_s": round(v["total_s"], 1),
                                      "mean_s": round(v["total_s"] / v["mutants"], 4)} for k, v in self.times.items()},
                 "findings": grouped}
