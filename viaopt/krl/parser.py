@@ -392,11 +392,7 @@ def parse_line(text: str, line: int, path: str, env) -> Statement:
     if first == "GLOBAL" and word2 in ("DEF", "DEFFCT"):
         first, word2 = word2, toks[2].upper if len(toks) > 2 else ""
     if first in ("DEF", "DEFFCT"):
-        k = next(i for i, t in enumerate(toks) if t.upper == first)
-        k += 2 if first == "DEFFCT" else 1  # DEFFCT <type> <name>
-        if k >= len(toks) or toks[k].kind != "NAME":
-            raise s.fail("a routine name after " + first, toks[k] if k < len(toks) else None)
-        return st("def", fct=first == "DEFFCT", name=toks[k].upper)
+        return _routine_head(s, st, toks, first)
     if first in ("END", "ENDFCT"):
         return st("end")
     if first == "DEFDAT":
@@ -404,41 +400,17 @@ def parse_line(text: str, line: int, path: str, env) -> Statement:
     if first == "ENDDAT":
         return st("enddat")
     if first in _DECL_PREFIX or first in ("SIGNAL", "ENUM", "STRUC"):
-        k = _skip_prefix(toks)
-        w = toks[k].upper if k < len(toks) else ""
-        if w in ("SIGNAL", "ENUM", "STRUC"):
-            s.i = k + 1
-            return {"SIGNAL": _signal, "ENUM": _enum, "STRUC": _struc}[w](s, st, env)
-        if first in ("DECL", "CONST") or (
-                first == "GLOBAL" and w != "INTERRUPT" and k + 1 < len(toks) and toks[k].kind == "NAME"
-                and toks[k + 1].kind in ("NAME", "SYSVAR")):
-            return _decl(s, st, env)
+        decl = _declaration(s, st, env, toks, first)
+        if decl is not None:
+            return decl
     if first in PREDEFINED and len(toks) > 1 and toks[1].kind in ("NAME", "SYSVAR"):
         return _decl(s, st, env)
     if first in MOTIONS:
         return _motion(s, st, env)
     if first == "WAIT":
-        s.next()
-        if s.at("SEC"):
-            s.next()
-            return st("wait_sec", seconds=parse_expr(s, env))
-        if s.at("FOR"):
-            return st("wait_for")
-        raise s.fail("SEC or FOR after WAIT")
+        return _wait(s, st, env)
     if first == "FOR":
-        s.next()
-        var = s.next()
-        if var is None or var.kind != "NAME":
-            raise s.fail("a loop variable")
-        s.expect("=", "'='")
-        lo = parse_expr(s, env)
-        s.expect("TO", "TO")
-        hi = parse_expr(s, env)
-        step = 1
-        if s.at("STEP"):
-            s.next()
-            step = parse_expr(s, env)
-        return st("for", var=var.upper, lo=lo, hi=hi, step=step)
+        return _for(s, st, env)
     if first == "ENDFOR":
         return st("endfor")
     if first == "CONTINUE":
@@ -448,35 +420,97 @@ def parse_line(text: str, line: int, path: str, env) -> Statement:
     if len(toks) == 2 and toks[1].text == ":" and toks[0].kind == "NAME":
         return st("label")
     if first == "BAS" and len(toks) > 1 and toks[1].text == "(":
-        s.next()
-        s.expect("(")
-        what = s.next()
-        if what is None or what.kind != "ENUM":
-            raise s.fail("#INITMOV, #VEL_PTP, #ACC_PTP, #PTP_PARAMS, #PTP_DAT … as BAS's first argument", what)
-        arg = None  # no argument (a run-time error for the BAS commands that read it)
-        if s.at(","):
-            s.next()
-            arg = parse_expr(s, env)
-        s.expect(")", "')'")
-        return st("bas", what=what.upper, arg=arg)
-    # assignment?
+        return _bas(s, st, env)
     if toks[0].kind in ("NAME", "SYSVAR"):
-        save = s.i
-        try:
-            name, idx, fpath = parse_lvalue(s, env)
-        except KrlSyntaxError:
-            return st("unknown")
-        if s.at("="):
-            s.next()
-            if s.peek() is None:
-                raise s.fail("a value after '='")
-            value = parse_aggregate(s, env) if s.at("{") else parse_expr(s, env)
-            return st("assign", name=name, index=idx, path=fpath, value=value)
-        s.i = save
-        if len(toks) > 1 and toks[1].text == "(":
-            return st("call", name=toks[0].upper)
-        if len(toks) == 1:
-            return st("call", name=toks[0].upper)
+        return _assignment_or_call(s, st, env, toks)
+    return st("unknown")
+
+
+def _routine_head(s: _Stream, st, toks, first: str) -> Statement:
+    """``DEF name(…)`` or ``DEFFCT type name(…)`` (after an optional ``GLOBAL``)."""
+    k = next(i for i, t in enumerate(toks) if t.upper == first)
+    k += 2 if first == "DEFFCT" else 1  # DEFFCT <type> <name>
+    if k >= len(toks) or toks[k].kind != "NAME":
+        raise s.fail("a routine name after " + first, toks[k] if k < len(toks) else None)
+    return st("def", fct=first == "DEFFCT", name=toks[k].upper)
+
+
+def _declaration(s: _Stream, st, env, toks, first: str) -> Statement | None:
+    """A ``DECL``/``CONST``/``GLOBAL`` declaration, or a ``SIGNAL``/``ENUM``/``STRUC`` one; None where
+    the line only starts like one (``GLOBAL INTERRUPT …``, ``GLOBAL DEF`` was taken before)."""
+    k = _skip_prefix(toks)
+    w = toks[k].upper if k < len(toks) else ""
+    if w in ("SIGNAL", "ENUM", "STRUC"):
+        s.i = k + 1
+        return {"SIGNAL": _signal, "ENUM": _enum, "STRUC": _struc}[w](s, st, env)
+    if first in ("DECL", "CONST") or (
+            first == "GLOBAL" and w != "INTERRUPT" and k + 1 < len(toks) and toks[k].kind == "NAME"
+            and toks[k + 1].kind in ("NAME", "SYSVAR")):
+        return _decl(s, st, env)
+    return None
+
+
+def _wait(s: _Stream, st, env) -> Statement:
+    """``WAIT SEC expr`` or ``WAIT FOR …``."""
+    s.next()
+    if s.at("SEC"):
+        s.next()
+        return st("wait_sec", seconds=parse_expr(s, env))
+    if s.at("FOR"):
+        return st("wait_for")
+    raise s.fail("SEC or FOR after WAIT")
+
+
+def _for(s: _Stream, st, env) -> Statement:
+    """``FOR var = lo TO hi [STEP step]``."""
+    s.next()
+    var = s.next()
+    if var is None or var.kind != "NAME":
+        raise s.fail("a loop variable")
+    s.expect("=", "'='")
+    lo = parse_expr(s, env)
+    s.expect("TO", "TO")
+    hi = parse_expr(s, env)
+    step = 1
+    if s.at("STEP"):
+        s.next()
+        step = parse_expr(s, env)
+    return st("for", var=var.upper, lo=lo, hi=hi, step=step)
+
+
+def _bas(s: _Stream, st, env) -> Statement:
+    """``BAS(#WHAT[, arg])``; without the argument it is None (a run-time error for the BAS commands
+    that read it)."""
+    s.next()
+    s.expect("(")
+    what = s.next()
+    if what is None or what.kind != "ENUM":
+        raise s.fail("#INITMOV, #VEL_PTP, #ACC_PTP, #PTP_PARAMS, #PTP_DAT … as BAS's first argument", what)
+    arg = None
+    if s.at(","):
+        s.next()
+        arg = parse_expr(s, env)
+    s.expect(")", "')'")
+    return st("bas", what=what.upper, arg=arg)
+
+
+def _assignment_or_call(s: _Stream, st, env, toks) -> Statement:
+    """``lvalue = value`` (an aggregate or an expression), ``name(…)`` or a bare ``name`` (a call);
+    anything else that starts with a name is ``unknown``."""
+    save = s.i
+    try:
+        name, idx, fpath = parse_lvalue(s, env)
+    except KrlSyntaxError:
+        return st("unknown")
+    if s.at("="):
+        s.next()
+        if s.peek() is None:
+            raise s.fail("a value after '='")
+        value = parse_aggregate(s, env) if s.at("{") else parse_expr(s, env)
+        return st("assign", name=name, index=idx, path=fpath, value=value)
+    s.i = save
+    if len(toks) == 1 or toks[1].text == "(":
+        return st("call", name=toks[0].upper)
     return st("unknown")
 
 

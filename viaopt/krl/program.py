@@ -180,6 +180,51 @@ class KrlMotion:
     overrides_writable: bool = True
 
 
+@dataclass
+class _Walked:
+    """A motion as the walk records it: the fields of :class:`KrlMotion` (same names and units), set
+    while the walk goes on (its hold grows with each ``WAIT SEC``, its blend is cancelled by what
+    stops the advance run), then frozen by :meth:`frozen`.  ``blend_requested``: the statement asks
+    for an approximation (``C_PTP``…); whether it blends is decided once the next motion is known."""
+
+    kind: str
+    target_text: str
+    vel_percent: np.ndarray
+    acc_percent: np.ndarray
+    approx_clause: str
+    blend_requested: bool
+    cptp_percent: float
+    cdis_mm: float
+    line: int
+    col: int
+    insert_before: int
+    insert_after: int
+    routine: str
+    overrides_writable: bool
+    target_rad: np.ndarray | None = None
+    hold_s: float = 0.0
+    optimizable: bool = False
+    reason: str = ""
+    chain: int = -1
+    target_source: str = ""
+    status: int | None = None
+    turn: int | None = None
+    start_index: int = -1
+    start_note: str = ""
+
+    def frozen(self, approximate: bool) -> KrlMotion:
+        """The :class:`KrlMotion`; ``$APO.CPTP`` unknown at run time reads 100 %."""
+        cptp = self.cptp_percent if math.isfinite(self.cptp_percent) else 100.0
+        return KrlMotion(kind=self.kind, target_rad=self.target_rad, target_text=self.target_text,
+                         vel_percent=self.vel_percent, acc_percent=self.acc_percent, approximate=approximate,
+                         approx_clause=self.approx_clause, cptp_percent=cptp, cdis_mm=self.cdis_mm,
+                         hold_s=self.hold_s, line=self.line, col=self.col, insert_before=self.insert_before,
+                         insert_after=self.insert_after, optimizable=self.optimizable, reason=self.reason,
+                         chain=self.chain, routine=self.routine, target_source=self.target_source,
+                         status=self.status, turn=self.turn, start_index=self.start_index,
+                         start_note=self.start_note, overrides_writable=self.overrides_writable)
+
+
 @dataclass(frozen=True)
 class Program:
     """A read program: source files (bytes kept), motions, chains and notes.
@@ -355,16 +400,16 @@ def _is_num(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _check_motion_overrides(path, m: dict) -> None:
+def _check_motion_overrides(path, m: _Walked) -> None:
     """The per-axis ``$VEL_AXIS``/``$ACC_AXIS`` [%] a motion runs with (products of ``DEF_*`` and ``BAS``
     arguments, each checked alone) at least :data:`MIN_OVERRIDE_PERCENT`: below it an axis' limit
     underflows once scaled.  Unresolved (NaN) values are left to the caller's reasons."""
-    for var, key in (("$VEL_AXIS", "vel"), ("$ACC_AXIS", "acc")):
-        values = np.asarray(m[key], dtype=float)
+    for var, values in (("$VEL_AXIS", m.vel_percent), ("$ACC_AXIS", m.acc_percent)):
+        values = np.asarray(values, dtype=float)
         low = np.flatnonzero(np.isfinite(values) & (values < MIN_OVERRIDE_PERCENT))
         if low.size:
             i = int(low[0])
-            raise InputError(f"{path}:{m['line']}:{m['col']}: {m['kind']}: {var}[{i + 1}] in force is "
+            raise InputError(f"{path}:{m.line}:{m.col}: {m.kind}: {var}[{i + 1}] in force is "
                              f"{values[i]:g} %: must be at least {MIN_OVERRIDE_PERCENT:g} % (the product of "
                              "DEF_*_PTP and the BAS/PDAT overrides)")
 
@@ -398,7 +443,7 @@ class _Interpreter:
         self.block, self.routines, self.assumptions = block, routines, assumptions
         self.program_overrides: list[tuple[str, float]] = []
         self.lines = sf.text_lines
-        self.motions: list[dict] = []
+        self.motions: list[_Walked] = []
         self.chains: list[list[int]] = []
         self.stack: list[str] = []
         self.reached: set[str] = set()
@@ -475,8 +520,8 @@ class _Interpreter:
 
     def advance_stop(self):
         """A statement that stops the advance run: the previous motion cannot be approximated."""
-        if self.motions and self.motions[-1]["approx_ok"]:
-            self.motions[-1]["approx_ok"] = False
+        if self.motions and self.motions[-1].blend_requested:
+            self.motions[-1].blend_requested = False
 
     def numbered_frame(self, array: str, number):
         """``TOOL_DATA[n]``/``BASE_DATA[n]`` (``$NULLFRAME`` for 0) as bas.src's FRAMES takes it."""
@@ -625,7 +670,7 @@ class _Interpreter:
                                  f"[0, {MAX_WAIT_S:g}] s (longer holds are not evaluated)")
             self.advance_stop()
             if self.motions and _is_num(sec):
-                self.motions[-1]["hold"] += float(sec)
+                self.motions[-1].hold_s += float(sec)
         elif k == "wait_for":
             self.advance_stop()  # the robot waits where it is: the next motion starts there
         elif k == "call":
@@ -853,36 +898,35 @@ class _Interpreter:
         approx_kw = set(st.data["approx"])
         approx_ok = ((kw == "PTP" and bool(approx_kw & {"C_PTP", "C_DIS"}))
                      or (kw == "SPTP" and bool(approx_kw & {"C_SPL", "C_PTP", "C_DIS"})))
-        rec = {"kind": kw, "target_rad": None, "target_text": st.data.get("target_name") or "{…}", "vel": vel,
-               "acc": acc, "approx_clause": " ".join(st.data["approx"]), "approx_ok": approx_ok, "cptp": cptp,
-               "cdis": cdis, "hold": 0.0, "line": ln, "col": st.col, "before": a, "after": b, "optimizable": False,
-               "reason": "", "chain": -1, "routine": self.routine_of(ln), "source": "", "status": None, "turn": None,
-               "start": -1, "start_note": "", "writable": not own_speed}
+        rec = _Walked(kind=kw, target_text=st.data.get("target_name") or "{…}", vel_percent=vel, acc_percent=acc,
+                      approx_clause=" ".join(st.data["approx"]), blend_requested=approx_ok, cptp_percent=cptp,
+                      cdis_mm=cdis, line=ln, col=st.col, insert_before=a, insert_after=b,
+                      routine=self.routine_of(ln), overrides_writable=not own_speed)
         idx = len(self.motions)
-        prev_q = self.motions[self.prev]["target_rad"] if self.prev is not None else None
+        prev_q = self.motions[self.prev].target_rad if self.prev is not None else None
         if kw not in PTP_KINDS and kw not in CART_KINDS:
-            rec["reason"] = f"{kw} motion: recognized and kept, not optimized"
+            rec.reason = f"{kw} motion: recognized and kept, not optimized"
             self.motions.append(rec)
             self.prev = None
             self.break_reason = f"follows a {kw} motion at line {ln}: its start configuration is not known"
             self.pending = []
             return
         q, source, s_, t_, why = self.target(st, kw, sysvars, ipo_tcp, prev_q)
-        rec.update(target_rad=q, source=source, status=s_, turn=t_)
+        rec.target_rad, rec.target_source, rec.status, rec.turn = q, source, s_, t_
         if kw in PTP_KINDS:
             self.note_unset(was, ln)
         if st.data.get("with_error"):
             self.assumptions.append(f"{self.where(st)}: the WITH list was not understood and is ignored "
                                     f"({st.data['with_error']})")
         if q is None:
-            rec["reason"] = why
+            rec.reason = why
             self.motions.append(rec)
             self.prev = None
             self.break_reason = f"follows the {kw} at line {ln} whose target is not known ({why})"
             self.pending = []
             return
         if kw in CART_KINDS:
-            rec["reason"] = (f"{kw} motion: a Cartesian path, kept and not optimized; not timed (no Cartesian "
+            rec.reason = (f"{kw} motion: a Cartesian path, kept and not optimized; not timed (no Cartesian "
                              "profile here)")
             self.link_start(rec, st, idx, head_only=True)
             self.motions.append(rec)  # a chain starting here is opened by the PTP/SPTP that follows
@@ -892,20 +936,20 @@ class _Interpreter:
             self.assumptions.append("SPTP evaluated as PTP: the controller's jerk-limited spline profile "
                                     "($GEAR_JERK) is not modelled")
         if self.link_start(rec, st, idx):
-            start = rec["start"]
+            start = rec.start_index
             if self.chains and self.chains[-1][-1] == start:
                 self.chains[-1].append(idx)
             else:
                 self.chains.append([start, idx])
-            if np.any(np.isnan(rec["vel"])) or np.any(np.isnan(rec["acc"])):
-                rec["reason"] = "$VEL_AXIS/$ACC_AXIS are set at run time here"
-            elif not math.isfinite(rec["cptp"]):
-                rec["reason"] = "$APO.CPTP is set at run time here: it could not be restored after via-points"
+            if np.any(np.isnan(rec.vel_percent)) or np.any(np.isnan(rec.acc_percent)):
+                rec.reason = "$VEL_AXIS/$ACC_AXIS are set at run time here"
+            elif not math.isfinite(rec.cptp_percent):
+                rec.reason = "$APO.CPTP is set at run time here: it could not be restored after via-points"
             else:
-                rec["optimizable"] = True
+                rec.optimizable = True
         else:
             self.chains.append([idx])
-        rec["chain"] = len(self.chains) - 1
+        rec.chain = len(self.chains) - 1
         self.motions.append(rec)
         self.prev = idx
 
@@ -923,7 +967,7 @@ class _Interpreter:
     def link_start(self, rec, st, idx, head_only=False) -> bool:
         """Set the motion's start (the previous motion in program order); False when not known."""
         if self.prev is None:
-            rec["reason"] = self.break_reason
+            rec.reason = self.break_reason
             self.pending = []
             return False
         pending, self.pending = self.pending, []
@@ -931,14 +975,14 @@ class _Interpreter:
         if pending:
             what = ", ".join(pending)
             if self.strict:
-                rec["reason"] = f"follows {what}: its start configuration is not known (strict)"
+                rec.reason = f"follows {what}: its start configuration is not known (strict)"
                 return False
-            note = (f"{self.where(st)}: {rec['kind']} {rec['target_text']} starts at the target of line {prev['line']} "
+            note = (f"{self.where(st)}: {rec.kind} {rec.target_text} starts at the target of line {prev.line} "
                     f"(the previous motion in program order) after {what}")
-            rec["start_note"] = note
+            rec.start_note = note
             if not head_only:
                 self.assumptions.append(note)
-        rec["start"] = self.prev
+        rec.start_index = self.prev
         return True
 
     def routine_of(self, ln: int) -> str:
@@ -1023,6 +1067,51 @@ def _routines(sf: SourceFile, env: _Env) -> dict:
     return out
 
 
+def _walk(it: _Interpreter, routines: dict, names: list[str], main: str, walk_rest: bool) -> None:
+    """Walk routine ``main`` from its first line; with ``walk_rest`` then every routine with motions it
+    does not reach, callers first (a callee is then walked inside its caller)."""
+    it.reset(main, "first motion: the robot's start configuration is unknown")
+    it.reached.add(main)
+    it.stack.append(main)
+    it.run_lines(routines[main]["a"] + 1, routines[main]["b"])
+    it.stack.pop()
+    if not walk_rest:
+        return
+    rest = [n for n in names if n not in it.reached and routines[n]["motions"] > 0]
+    called = {c for n in names if n not in it.reached for c in routines[n]["calls"] if c != n}
+    for name in [n for n in rest if n not in called] + [n for n in rest if n in called]:
+        if name in it.reached:
+            continue
+        it.reset(name, f"first motion of routine {name}, which {main} does not call: its start "
+                       "configuration is unknown")
+        it.reached.add(name)
+        it.stack.append(name)
+        it.run_lines(routines[name]["a"] + 1, routines[name]["b"])
+        it.stack.pop()
+
+
+def _finish(path: str, motions: list[_Walked]) -> list[KrlMotion]:
+    """The walked motions frozen: a line that runs more than once (a routine called from several
+    places) is not optimized, the overrides in force are checked, and a requested blend is kept only
+    where the next motion is a PTP/SPTP of the same chain that starts at this one, with no hold."""
+    runs: dict[int, int] = {}
+    for m in motions:
+        runs[m.line] = runs.get(m.line, 0) + 1
+    for m in motions:
+        if runs[m.line] > 1 and m.optimizable:
+            m.optimizable = False
+            m.reason = (f"line {m.line} runs {runs[m.line]} times (routine {m.routine} is called from "
+                        "several places): evaluated each time, not optimized")
+    out = []
+    for k, m in enumerate(motions):
+        _check_motion_overrides(path, m)
+        nxt = motions[k + 1] if k + 1 < len(motions) else None
+        approx = bool(m.blend_requested and nxt is not None and nxt.kind in PTP_KINDS and nxt.chain == m.chain
+                      and m.chain >= 0 and nxt.start_index == k and m.hold_s == 0.0)
+        out.append(m.frozen(approx))
+    return out
+
+
 def read_program(path: str | Path, q_min=None, q_max=None, dat: str | Path | None = None,
                  extra_dats=(), *, ik: Callable | None = None, routine: str | None = None,
                  strict: bool = False) -> Program:
@@ -1082,51 +1171,9 @@ def read_program(path: str | Path, q_min=None, q_max=None, dat: str | Path | Non
     inline = any("%{PE}" in t.upper() or "KUKA.POINTNAME" in t.upper() for t in sf.text_lines)
     it = _Interpreter(sf, env, q_min, q_max, ik, strict, block, routines, assumptions)
     if main is not None:
-        it.reset(main, "first motion: the robot's start configuration is unknown")
-        it.reached.add(main)
-        it.stack.append(main)
-        it.run_lines(routines[main]["a"] + 1, routines[main]["b"])
-        it.stack.pop()
-        if routine is None:
-            # routines the program does not reach, callers first (a callee is then walked inside its caller)
-            rest = [n for n in names if n not in it.reached and routines[n]["motions"] > 0]
-            called = {c for n in names if n not in it.reached for c in routines[n]["calls"] if c != n}
-            for name in [n for n in rest if n not in called] + [n for n in rest if n in called]:
-                if name in it.reached:
-                    continue
-                it.reset(name, f"first motion of routine {name}, which {main} does not call: its start "
-                               "configuration is unknown")
-                it.reached.add(name)
-                it.stack.append(name)
-                it.run_lines(routines[name]["a"] + 1, routines[name]["b"])
-                it.stack.pop()
-    motions, chains = it.motions, it.chains
-
-    # a line that runs more than once (a routine called from several places) has several starts
-    runs: dict[int, int] = {}
-    for m in motions:
-        runs[m["line"]] = runs.get(m["line"], 0) + 1
-    for m in motions:
-        if runs[m["line"]] > 1 and m["optimizable"]:
-            m["optimizable"] = False
-            m["reason"] = (f"line {m['line']} runs {runs[m['line']]} times (routine {m['routine']} is called from "
-                           "several places): evaluated each time, not optimized")
-
-    out = []
-    for k, m in enumerate(motions):
-        _check_motion_overrides(sf.path, m)
-        nxt = motions[k + 1] if k + 1 < len(motions) else None
-        approx = bool(m["approx_ok"] and nxt is not None and nxt["kind"] in PTP_KINDS and nxt["chain"] == m["chain"]
-                      and m["chain"] >= 0 and nxt["start"] == k and m["hold"] == 0.0)
-        cp = m["cptp"]
-        out.append(KrlMotion(kind=m["kind"], target_rad=m["target_rad"], target_text=m["target_text"],
-                             vel_percent=m["vel"], acc_percent=m["acc"], approximate=approx,
-                             approx_clause=m["approx_clause"], cptp_percent=cp if math.isfinite(cp) else 100.0,
-                             cdis_mm=m["cdis"], hold_s=m["hold"], line=m["line"], col=m["col"],
-                             insert_before=m["before"], insert_after=m["after"], optimizable=m["optimizable"],
-                             reason=m["reason"], chain=m["chain"], routine=m["routine"],
-                             target_source=m["source"], status=m["status"], turn=m["turn"], start_index=m["start"],
-                             start_note=m["start_note"], overrides_writable=m["writable"]))
+        _walk(it, routines, names, main, walk_rest=routine is None)
+    out = _finish(sf.path, it.motions)
+    chains = it.chains
     return Program(path=str(src), source=sf, dat=dsf, motions=tuple(out), chains=tuple(tuple(c) for c in chains),
                    assumptions=tuple(dict.fromkeys(assumptions)), inline_form=inline, folds=tuple(folds),
                    routine=main or "", routines=tuple(names), program_overrides=tuple(it.program_overrides))
