@@ -268,11 +268,6 @@ class Program:
         """Indices of the motions that are evaluated (every chain member but its first)."""
         return tuple(sorted({k for c in self.chains for k in c[1:]}))
 
-    def start_of(self, index: int) -> np.ndarray | None:
-        """The start configuration [rad] of motion ``index`` (None when not known)."""
-        k = self.motions[index].start_index
-        return None if k < 0 else self.motions[k].target_rad
-
     def not_evaluable_error(self) -> InputError:
         """The "nothing to evaluate" error: every motion line with its reason and what to pass."""
         head = (f"{self.path}: no PTP/SPTP motion with a known start and joint target to evaluate "

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import io
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -292,15 +291,6 @@ def figure_pngs(motions: list[MotionFigures]) -> dict[str, bytes]:
             plt.close(fig)
             out[f"motion{m.index + 1}_{name}.png"] = buf.getvalue()
     return out
-
-
-def write_figures(motions: list[MotionFigures], folder) -> list[Path]:
-    """PNG files of every figure in ``folder``, named ``motion<I>_<figure>.png``."""
-    from ..fileio import write_all_or_none
-
-    folder = Path(folder)
-    return write_all_or_none({folder / k: v for k, v in figure_pngs(motions).items()})
-
 
 
 def render_report(title: str, summary: dict, motions: list[MotionFigures], krl_before: str, krl_after: str,

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import csv
 import io
-from dataclasses import dataclass
 
 TRAJECTORIES_DEG = {
     "T1": ([0.0, -5.0, 0.0, 0.0, 0.0, 0.0], [0.0, -140.0, 0.0, 0.0, 0.0, 0.0]),
@@ -35,59 +34,6 @@ PAPER_VIAS = {
     "T4": {"energy": [16.5, -55.1, 27.2, -4.7, 47.1, -10.6], "time": [17.2, -51.2, 26.6, -13.5, 6.4, -14.3],
            "inertia": [0.5, -62.0, 0.5, 2.0, -147.4, -0.1], "v": 80.0},
 }
-
-@dataclass(frozen=True)
-class PaperProgram:
-    """One program the paper ran and measured on its KR 210 with the 200 kg test load.
-
-    Attributes
-    ----------
-    trajectory : str
-        ``T1`` .. ``T4`` (Table 1).
-    kind : str
-        ``init`` (Fig. 8 form, no via), ``energy`` / ``time`` (Table 1 via-points), ``inertia`` (Table 3).
-    program : str
-        The KRL file under ``examples/paper/`` (Fig. 9 form: the via as ``PTP {...} C_PTP``,
-        ``$APO.CPTP=100``), relative to the repository root.
-    travel_time_s : float
-        Measured travel time [s] (Table 2, or Table 4 for ``inertia``).
-    energy_J : float
-        Measured grid energy [J] (Table 2, or Table 4 for ``inertia``).
-    v_percent : float
-        ``$VEL_AXIS`` of every axis [%] (energy rows: §4; others 100); ``$ACC_AXIS`` is 100 %.
-    in_datasheet_range : bool
-        False for the three Table 3 via-points whose A5 lies beyond the data sheet's ±125°
-        (T2 151.7°, T3 150°, T4 −147.4°).  The robot cannot have run those values as printed:
-        the KR C4 refuses a target beyond its software limit switches, and the paper's own
-        energy optimizer, bounded by the joint limits (Eq. 10), stopped T3's energy via exactly at
-        A5 = 125.0°.  Table 3 has a second, provable transcription error (T4's start A1 printed
-        +165°, against −165° in Table 1 and an unchanged T4 init row in Table 4).  What ran is
-        unknown (a clipped A5, or another value), so these rows are kept as data but are not
-        used for identification nor counted in its minimums.
-    """
-
-    trajectory: str
-    kind: str
-    program: str
-    travel_time_s: float
-    energy_J: float
-    v_percent: float
-    in_datasheet_range: bool = True
-
-
-#: the paper's 16 measured programs (Tables 1–4; overrides of §4); the KRL files are in examples/paper/
-PAPER_PROGRAMS: tuple[PaperProgram, ...] = tuple(
-    PaperProgram(t, kind, f"examples/paper/{t}_{kind}.src", float(PAPER[t][kind][0]), float(PAPER[t][kind][1]),
-                 PAPER_VIAS[t]["v"] if kind == "energy" else 100.0,
-                 not (kind == "inertia" and abs(PAPER_VIAS[t]["inertia"][4]) > 125.0))
-    for t in ("T1", "T2", "T3", "T4") for kind in ("init", "energy", "time", "inertia"))
-
-
-def paper_programs(in_range_only: bool = False, kinds: tuple[str, ...] | None = None) -> list[PaperProgram]:
-    """The measured programs of :data:`PAPER_PROGRAMS`, optionally only those inside the data-sheet
-    limits and only the given kinds (``init``, ``energy``, ``time``, ``inertia``)."""
-    return [p for p in PAPER_PROGRAMS if (p.in_datasheet_range or not in_range_only)
-            and (kinds is None or p.kind in kinds)]
 
 OBJECTIVE_ROWS = ("energy", "time", "time_slowed", "inertia")
 #: the rows compared at equal time (their energy includes the hold energy up to t_thr)
