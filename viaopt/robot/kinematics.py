@@ -269,16 +269,12 @@ def spherical_wrist_geometry(robot: Robot) -> WristGeometry:
     return cached
 
 
-def _derive_geometry(robot: Robot) -> WristGeometry:
+def _joint_axes_at_zero(robot: Robot, refuse) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The URDF checked for a serial 6R arm with the TCP on link 6, then at A1..A6 = 0: the joints'
+    points (6, 3) [m], their unit axes (6, 3) in viaopt's sign convention, and the TCP pose (4, 4)."""
     import pinocchio as pin
 
     model, data = robot.model, robot.data
-    name = robot.name
-
-    def refuse(why: str) -> KinematicsError:
-        return KinematicsError(f"{name}: no closed-form inverse kinematics: {why}; "
-                               "it needs a 6R arm with a spherical wrist (axes 4, 5, 6 meeting in one point)")
-
     if robot.dof != 6 or model.nq != 6 or model.nv != 6 or model.njoints != 7:
         raise refuse(f"{robot.dof} axes / {model.nq} URDF joint coordinates, not 6 revolute joints")
     for j in range(1, 7):
@@ -289,7 +285,6 @@ def _derive_geometry(robot: Robot) -> WristGeometry:
             raise refuse(f"URDF joint {model.names[j]!r} does not follow joint {j - 1} in one chain")
     if model.frames[robot.tcp_frame_id].parentJoint != 6:
         raise refuse(f"the TCP frame {robot.tcp_frame!r} is not on link 6")
-
     q0 = robot.to_urdf(np.zeros(6))
     pin.computeJointJacobians(model, data, q0)
     pin.updateFramePlacements(model, data)
@@ -297,21 +292,13 @@ def _derive_geometry(robot: Robot) -> WristGeometry:
     axes = np.empty((6, 3))
     for j in range(1, 7):
         Jj = pin.getJointJacobian(model, data, j, pin.WORLD)
-        w = Jj[3:, j - 1]
-        axes[j - 1] = robot.axis_sign[j - 1] * _unit(w)
-    flange0 = data.oMf[robot.tcp_frame_id].homogeneous.copy()
-    w, p = axes, points
+        axes[j - 1] = robot.axis_sign[j - 1] * _unit(Jj[3:, j - 1])
+    return points, axes, data.oMf[robot.tcp_frame_id].homogeneous.copy()
 
-    if np.linalg.norm(_cross(w[1], w[2])) > _DIR_TOL:
-        ang = math.degrees(math.asin(min(1.0, np.linalg.norm(_cross(w[1], w[2])))))
-        raise refuse(f"axes 2 and 3 are not parallel ({ang:.4f} deg apart)")
-    if np.linalg.norm(_cross(w[0], w[1])) < 1e-3:
-        raise refuse("axes 1 and 2 are parallel")
-    for a, b in ((3, 4), (4, 5)):
-        if np.linalg.norm(_cross(w[a], w[b])) < 1e-3:
-            raise refuse(f"axes {a + 1} and {b + 1} are parallel")
 
-    # wrist point: least-squares intersection of axes 4, 5, 6
+def _wrist_point(w: np.ndarray, p: np.ndarray, refuse) -> np.ndarray:
+    """The least-squares intersection (3,) [m] of axes 4, 5, 6 (points ``p``, unit axes ``w``), refused
+    where they do not meet in one point or axes 4 and 6 are not aligned at A5 = 0."""
     M = np.zeros((3, 3))
     rhs = np.zeros(3)
     for k in (3, 4, 5):
@@ -326,6 +313,26 @@ def _derive_geometry(robot: Robot) -> WristGeometry:
     if np.linalg.norm(_cross(w[3], w[5])) > _DIR_TOL:
         raise refuse("axes 4 and 6 are not aligned at A5 = 0 (KUKA's Status bit 2, the sign of A5, "
                      "would not separate the two wrist branches)")
+    return c0
+
+
+def _derive_geometry(robot: Robot) -> WristGeometry:
+    name = robot.name
+
+    def refuse(why: str) -> KinematicsError:
+        return KinematicsError(f"{name}: no closed-form inverse kinematics: {why}; "
+                               "it needs a 6R arm with a spherical wrist (axes 4, 5, 6 meeting in one point)")
+
+    p, w, flange0 = _joint_axes_at_zero(robot, refuse)
+    if np.linalg.norm(_cross(w[1], w[2])) > _DIR_TOL:
+        ang = math.degrees(math.asin(min(1.0, np.linalg.norm(_cross(w[1], w[2])))))
+        raise refuse(f"axes 2 and 3 are not parallel ({ang:.4f} deg apart)")
+    if np.linalg.norm(_cross(w[0], w[1])) < 1e-3:
+        raise refuse("axes 1 and 2 are parallel")
+    for a, b in ((3, 4), (4, 5)):
+        if np.linalg.norm(_cross(w[a], w[b])) < 1e-3:
+            raise refuse(f"axes {a + 1} and {b + 1} are parallel")
+    c0 = _wrist_point(w, p, refuse)
 
     # A3 angle φ of the stretched arm: the wrist point on the ray from axis 2 through axis 3
     w3 = w[2]
@@ -346,7 +353,7 @@ def _derive_geometry(robot: Robot) -> WristGeometry:
 
     n12 = _cross(w[0], w[1])
     shoulder = abs(n12 @ (p[1] - p[0])) / np.linalg.norm(n12)
-    oM3 = data.oMi[3]
+    oM3 = robot.data.oMi[3]
     c_l3 = oM3.rotation.T @ (c0 - oM3.translation)
     c_fl = flange0[:3, :3].T @ (c0 - flange0[:3, 3])
     return WristGeometry(
