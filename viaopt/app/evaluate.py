@@ -8,7 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..energy import Evaluation, cycle_energy, energy_breakdown, evaluate_trajectory, grid_energy
+from ..energy import Evaluation, cycle_energy, energy_breakdown, grid_energy
+from ..pipeline import plan_and_evaluate
 from ..planning.trajectory import PlanResult
 from ..robot import dynamics as dyn
 from ..robot.model import EnergyParams
@@ -160,8 +161,7 @@ def evaluate_program(program: LoadedProgram, robot, planner, dt: float = DEFAULT
     """
     motions, plans, evals = [], [], []
     for ci, chain in enumerate(program.chains):
-        plan = planner.plan(robot, chain.start, [m.motion for m in chain.motions])
-        ev = evaluate_trajectory(robot, plan.trajectory, dt=dt)
+        plan, ev = plan_and_evaluate(robot, planner, chain.start, [m.motion for m in chain.motions], dt)
         plans.append(plan)
         evals.append(ev)
         s = ev.samples
