@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, ViaoptError
+from ..numeric import forward_jacobian
 from .measurements import Measurement, read_measurements
 from .parameters import DEFAULT_PARAMETERS, ParameterSet
 
@@ -184,7 +185,7 @@ def _init_worker(doc: dict, path: str, names, bounds, rows, planner: dict, dt: f
 def _predict_rows(pset: ParameterSet, path: Path, rows: Sequence[Measurement], planner: dict, dt: float,
                   x: np.ndarray) -> list[tuple]:
     """(time [s], energy [J], peak grid power [W], trace residual samples or None, error) per row."""
-    from ..energy import evaluate_trajectory
+    from ..pipeline import plan_and_evaluate
     from ..planning.controller import ControllerOptions, ControllerPlanner
     from ..robot.model import robot_from_dict
 
@@ -196,8 +197,7 @@ def _predict_rows(pset: ParameterSet, path: Path, rows: Sequence[Measurement], p
     out = []
     for r in rows:
         try:
-            res = pl.plan(robot, r.start, list(r.motions))
-            ev = evaluate_trajectory(robot, res.trajectory, dt=dt)
+            res, ev = plan_and_evaluate(robot, pl, r.start, r.motions, dt)
         except ViaoptError as e:
             out.append((None, None, None, None, str(e)))
             continue
@@ -254,6 +254,10 @@ class _Problem:
             r.append(max(0.0, peak / o.peak_power_limit_W - 1.0) / o.peak_power_sigma)
         return np.concatenate([np.asarray(r, float), np.asarray(x, float) / o.prior_sigma])
 
+    def residuals(self, xs: list[np.ndarray]) -> list[np.ndarray]:
+        """The residual vectors at many points, the points predicted in one batch."""
+        return [self.residual_from(x, preds) for x, preds in zip(xs, self._eval(xs))]
+
     def fun(self, x: np.ndarray) -> np.ndarray:
         key = np.asarray(x, float).tobytes()
         if key not in self._cache:
@@ -264,11 +268,7 @@ class _Problem:
         x = np.asarray(x, float)
         f0 = self.fun(x)
         _lo, hi = self.pset.bounds()
-        h = np.full(x.size, self.opts.diff_step)
-        h = np.where(x + h > hi, -h, h)  # step inwards at an upper bound
-        xs = [x + np.eye(x.size)[j] * h[j] for j in range(x.size)]
-        cols = self._eval(xs)
-        J = np.column_stack([(self.residual_from(xj, c) - f0) / h[j] for j, (xj, c) in enumerate(zip(xs, cols))])
+        J = forward_jacobian(self.residuals, x, self.opts.diff_step, hi, f0=f0)  # inwards at an upper bound
         if self.progress:
             self.progress(f"{self.label}: cost {0.5 * float(f0 @ f0):.3f} after {self.nfev} evaluations")
         return J

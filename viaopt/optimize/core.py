@@ -41,11 +41,12 @@ import numpy as np
 from scipy.optimize import minimize
 
 from .._threads import pin_blas_threads
-from ..energy import cycle_energy, evaluate_trajectory
+from ..energy import cycle_energy
 from ..errors import InputError, PlanningError
 from ..modes import Objective
+from ..numeric import forward_jacobian
 from ..overrides import applied_overrides
-from ..planning.controller import ControllerPlanner
+from ..pipeline import default_planner, plan_and_evaluate
 from ..planning.trajectory import ZERO_LENGTH_MESSAGE, Motion, Planner
 from ..robot import dynamics as dyn
 from ..robot.model import Robot
@@ -272,7 +273,7 @@ class MotionProblem:
         self.original = original
         self.q_b = np.asarray(original.target, dtype=float)
         self.opt = options
-        self.planner = planner or ControllerPlanner()
+        self.planner = planner if planner is not None else default_planner()
         self.n = robot.dof
         self.K = int(options.n_vias)
         self.nfev = 0
@@ -305,8 +306,7 @@ class MotionProblem:
     # ------------------------------------------------------------- evaluation
     def evaluate_motions(self, motions: Sequence[Motion], dt: float):
         """(travel time [s], E_grid [J], plan) of a motion chain from q_a."""
-        res = self.planner.plan(self.robot, self.q_a, list(motions))
-        ev = evaluate_trajectory(self.robot, res.trajectory, dt=dt)
+        res, ev = plan_and_evaluate(self.robot, self.planner, self.q_a, motions, dt)
         return res.duration, ev.energy_J, res, ev
 
     def _tcp_path_initial(self) -> np.ndarray:
@@ -762,38 +762,27 @@ def _candidate_pool(prob: "MotionProblem", workers: int):
 def _slsqp(problem: MotionProblem, p0: np.ndarray, maxiter: int):
     n = p0.size
     steps = np.array([FD_STEP_RAD] * (problem.K * problem.n) + ([FD_STEP_PERCENT] * 2 if n > problem.K * problem.n else []))
+    upper = np.array(problem.bounds())[:, 1]
 
     def f(p):
         return problem.objective_value(problem.candidate(p))
 
-    def perturbed(p):
-        """The forward-difference points of p (backward at an upper bound) and their steps."""
-        b = np.array(problem.bounds())
-        hs = np.where(p + steps <= b[:, 1], steps, -steps)
-        qs = []
-        for i in range(n):
-            q = p.copy()
-            q[i] += hs[i]
-            qs.append(q)
-        return qs, hs
-
-    def fgrad(p):
-        qs, hs = perturbed(p)
-        cs = problem.candidates([p] + qs)  # one batch: on the worker processes where there are
-        f0 = problem.objective_value(cs[0])
-        return np.array([(problem.objective_value(c) - f0) / h for c, h in zip(cs[1:], hs)])
-
     def cons(p):
         return problem.constraints_value(problem.candidate(p), p)
 
+    def batch(fun):
+        """``fun`` at many points, their candidates evaluated in one batch (on the worker processes
+        where there are) first."""
+        def f_many(points):
+            problem.candidates(points)
+            return [fun(q) for q in points]
+        return f_many
+
+    def fgrad(p):
+        return forward_jacobian(batch(f), p, steps, upper)
+
     def cons_jac(p):
-        qs, hs = perturbed(p)
-        problem.candidates([p] + qs)
-        c0 = cons(p)
-        J = np.empty((c0.size, n))
-        for i, (q, h) in enumerate(zip(qs, hs)):
-            J[:, i] = (cons(q) - c0) / h
-        return J
+        return forward_jacobian(batch(cons), p, steps, upper)
 
     has_cons = cons(p0).size > 0
     res = minimize(f, p0, jac=fgrad, method="SLSQP", bounds=problem.bounds(),
