@@ -229,22 +229,34 @@ def _bin(a, b, f):
     return v
 
 
+def _binary(s: _Stream, env, operand, ops: dict):
+    """A left-associative level of binary operators: ``operand (op operand)*`` folded by ``ops[op]``
+    (an operator matched by its text, or a word operator case-insensitively)."""
+    a = operand(s, env)
+    while True:
+        tok = s.peek()
+        op = None if tok is None else tok.text if tok.text in ops else tok.upper if tok.upper in ops else None
+        if op is None:
+            return a
+        s.next()
+        a = _bin(a, operand(s, env), ops[op])
+
+
+_OR = {"OR": lambda x, y: bool(x) or bool(y), "EXOR": lambda x, y: bool(x) != bool(y)}
+_AND = {"AND": lambda x, y: bool(x) and bool(y)}
+_CMP = {"==": lambda x, y: x == y, "<>": lambda x, y: x != y, "<": lambda x, y: x < y, ">": lambda x, y: x > y,
+        "<=": lambda x, y: x <= y, ">=": lambda x, y: x >= y}
+_ADD = {"+": lambda x, y: x + y, "-": lambda x, y: x - y}
+_MUL = {"*": lambda x, y: x * y, "/": lambda x, y: x / y, "DIV": lambda x, y: int(x) // int(y),
+        "MOD": lambda x, y: int(x) % int(y)}
+
+
 def _or(s, env):
-    a = _and(s, env)
-    while s.peek() is not None and s.peek().upper in ("OR", "EXOR"):
-        op = s.next().upper
-        b = _and(s, env)
-        a = _bin(a, b, (lambda x, y: bool(x) or bool(y)) if op == "OR" else (lambda x, y: bool(x) != bool(y)))
-    return a
+    return _binary(s, env, _and, _OR)
 
 
 def _and(s, env):
-    a = _not(s, env)
-    while s.at("AND"):
-        s.next()
-        b = _not(s, env)
-        a = _bin(a, b, lambda x, y: bool(x) and bool(y))
-    return a
+    return _binary(s, env, _not, _AND)
 
 
 def _not(s, env):
@@ -257,36 +269,16 @@ def _not(s, env):
     return _cmp(s, env)
 
 
-_CMP = {"==": lambda x, y: x == y, "<>": lambda x, y: x != y, "<": lambda x, y: x < y, ">": lambda x, y: x > y,
-        "<=": lambda x, y: x <= y, ">=": lambda x, y: x >= y}
-
-
 def _cmp(s, env):
-    a = _add(s, env)
-    while s.peek() is not None and s.peek().text in _CMP:
-        op = s.next().text
-        a = _bin(a, _add(s, env), _CMP[op])
-    return a
+    return _binary(s, env, _add, _CMP)
 
 
 def _add(s, env):
-    a = _mul(s, env)
-    while s.peek() is not None and s.peek().text in ("+", "-"):
-        op = s.next().text
-        b = _mul(s, env)
-        a = _bin(a, b, (lambda x, y: x + y) if op == "+" else (lambda x, y: x - y))
-    return a
+    return _binary(s, env, _mul, _ADD)
 
 
 def _mul(s, env):
-    a = _unary(s, env)
-    while s.peek() is not None and (s.peek().text in ("*", "/") or s.peek().upper in ("DIV", "MOD")):
-        op = s.next().upper
-        b = _unary(s, env)
-        f = {"*": lambda x, y: x * y, "/": lambda x, y: x / y, "DIV": lambda x, y: int(x) // int(y),
-             "MOD": lambda x, y: int(x) % int(y)}[op]
-        a = _bin(a, b, f)
-    return a
+    return _binary(s, env, _unary, _MUL)
 
 
 def _unary(s, env):
