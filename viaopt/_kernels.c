@@ -1565,7 +1565,7 @@ typedef struct {
     int m_short, m_long, mode; /* mode 0: acceleration scale x; 1: time stretch x of the base phases */
     double V, A, J, Tj, Tc, Tv, end, target;
     double lo, hi, f_lo, f_hi; /* the bracket's ends and their known violations (NaN: not known) */
-    double last_x, last_best;  /* the last evaluation (the root, where brentq ends on one) */
+    double last_x, last_best;  /* the last evaluation (the root, where the root finder ends on one) */
     Py_ssize_t last_col;
 } root_args_t;
 
