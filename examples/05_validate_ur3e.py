@@ -12,9 +12,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from viaopt.app.measure import identify_log, rtde_trajectory, validate_logs, write_identified
-from viaopt.energy.validate import validate
-from viaopt.fileio import read_rtde
+from viaopt.identify import identify_log, read_rtde, rtde_trajectory, validate, validate_logs, write_identified
 from viaopt.robot import load_robot
 
 here = Path(__file__).parent

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from viaopt.energy import evaluate_trajectory
-from viaopt.energy.identify import identify_powers
+from viaopt.identify import identify_powers
 from viaopt.planning import motion, plan
 
 
@@ -38,7 +38,7 @@ def test_identify_recovers_parameters_from_noisy_trace(kr210, paper, tmp_path):
 
 
 def test_identify_detects_phases_without_a_phase_column(kr210, paper):
-    from viaopt.energy.identify import detect_phases
+    from viaopt.identify import detect_phases
 
     traj, _ = paper
     qa, qb = traj["T1"]

@@ -19,8 +19,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from ur5_log import UR5, write_ur5_log
-from viaopt.app.measure import identify_log, validate_logs, write_identified
-from viaopt.energy.identify import COND_MAX, bounded_lsq
+from viaopt.identify import COND_MAX, bounded_lsq, identify_log, validate_logs, write_identified
 from viaopt.robot import load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -120,7 +119,7 @@ def ur5(tmp_path_factory):
 
 def _power_regressors(log, monkeypatch):
     """Run identify_log, capturing the arm-power fit's data (to fit them without guard rails)."""
-    import viaopt.energy.identify as ident_mod
+    import viaopt.identify.fitted_file as ident_mod  # where identify_log looks fit_arm_power up
 
     seen = {}
     orig = ident_mod.fit_arm_power

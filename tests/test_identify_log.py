@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import tomlkit
 
-from viaopt.app.measure import identify_log, validate_logs, write_identified
+from viaopt.identify import identify_log, validate_logs, write_identified
 from viaopt.errors import InputError
 from viaopt.robot import dynamics as dyn
 from viaopt.robot import load_robot
@@ -259,7 +259,7 @@ def test_identify_a_power_csv_into_a_new_grid_side_robot_file(kr210, paper, tmp_
 
 
 def test_write_friction_says_in_the_file_when_a_negative_fit_was_written_as_zero(tmp_path):
-    from viaopt.robot.friction_id import FrictionFit, write_friction
+    from viaopt.identify.friction import FrictionFit, write_friction
 
     fits = [FrictionFit(axis=f"J{i + 1}", coulomb_Nm=0.01, viscous_Nms=-1e-5 if i == 1 else 1e-5, r2=0.3 if i == 1
                         else 0.9, rms_Nm=0.001, samples=50) for i in range(6)]

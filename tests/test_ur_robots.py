@@ -11,11 +11,10 @@ import pytest
 
 from viaopt.energy import evaluate_trajectory
 from viaopt.errors import RobotFileError
+from viaopt.identify import fit_friction, is_rtde, read_rtde, write_friction
 from viaopt.planning import motion, plan
-from viaopt.fileio import is_rtde, read_rtde
 from viaopt.robot import dynamics as dyn
 from viaopt.robot import load_robot
-from viaopt.robot.friction_id import identify_friction, write_friction
 
 ROOT = Path(__file__).resolve().parents[1]
 UR5 = ROOT / "examples" / "robots" / "ur5.toml"
@@ -104,7 +103,7 @@ def test_identification_recovers_known_friction_within_3_percent(tmp_path):
     om = u * qd
     tau = gear / u + r.rotor_inertia * u * qdd + fc_true * np.tanh(om / dyn.FRICTION_SMOOTHING_RAD_S) + fv_true * om
     tau_noisy = tau + rng.normal(0, 0.0005, tau.shape)  # encoder-current noise, ~10 % of the wrist Coulomb term
-    fits = identify_friction(r, q, qd, qdd, tau_noisy)
+    fits = fit_friction(r, q, qd, qdd, tau_noisy, guarded=False)  # identify-friction's plain fit
     assert len(fits) == 6
     for i, f in enumerate(fits):
         assert f.coulomb_Nm == pytest.approx(fc_true[i], rel=0.03), f
@@ -113,7 +112,7 @@ def test_identification_recovers_known_friction_within_3_percent(tmp_path):
     # per temperature band (two bands, different friction)
     temp = np.where(t[:, None] < 3, 30.0, 50.0) * np.ones(6)
     tau2 = tau_noisy + np.where(t[:, None] < 3, 0.0, 0.5 * fc_true * np.tanh(om / dyn.FRICTION_SMOOTHING_RAD_S))
-    bands = identify_friction(r, q, qd, qdd, tau2, temperature=temp, band_C=10.0)
+    bands = fit_friction(r, q, qd, qdd, tau2, temperature=temp, band_C=10.0, guarded=False)
     hot = [f for f in bands if f.temperature_C == 50.0]
     assert len(hot) == 6 and hot[0].coulomb_Nm == pytest.approx(1.5 * fc_true[0], rel=0.05)
     # --write keeps the comments and the file loads with the new values
@@ -178,7 +177,7 @@ def test_regression_write_friction_creates_a_missing_file_with_a_valid_urdf_path
     qdd = np.zeros((400, 6))
     om = r.gear_ratio * qd
     tau = dyn.gear_torques(r, q, qd, qdd) / r.gear_ratio + 0.02 * np.tanh(om / dyn.FRICTION_SMOOTHING_RAD_S) + 1e-4 * om
-    fits = identify_friction(r, q, qd, qdd, tau)
+    fits = fit_friction(r, q, qd, qdd, tau, guarded=False)
     new = tmp_path / "elsewhere" / "my_ur3e.toml"
     new.parent.mkdir()
     write_friction(new, fits, template=r.source)

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 
 from viaopt.energy import evaluate_trajectory
-from viaopt.energy.validate import validate
+from viaopt.identify.validate import validate
 from viaopt.planning import motion, plan
 from viaopt.planning.external import read_trace
 from viaopt.robot import load_robot

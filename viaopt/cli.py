@@ -313,16 +313,10 @@ def identify_friction_cmd(
         json_out: bool = JsonOpt):
     """Identify Coulomb [N·m] and viscous [N·m·s/rad] motor-side friction per axis by least squares."""
     def body():
-        from .app.measure import load_friction_data
-        from .robot.friction_id import identify_friction, write_friction
+        from .app.measure import friction_command
 
         rb = _robot(robot, robot_file, payload)
-        fd = load_friction_data(trace, rb, torque_constant)
-        fits = identify_friction(rb, fd.q, fd.qd, fd.qdd, fd.tau, temperature=fd.temperature if band else None,
-                                 band_C=band)
-        if write is not None:
-            write_friction(write, fits, template=rb.source)
-        d = {"robot": rb.name, "fits": [f.__dict__ for f in fits], "written": str(write) if write else None}
+        d = friction_command(rb, trace, torque_constant, band, write)
         if json_out:
             return _emit(d)
         out_console.print(txt.friction_table(d["fits"], f"friction identified from {trace.name} ({rb.name}, motor side)"))

@@ -1,6 +1,7 @@
 """The one I/O module: atomic output shared by every writer (a temporary file in the target folder,
 then a rename, so a reader never sees half a file and an error leaves the old file, or none, in
-place), and the readers of CSV tables, power measurements and UR RTDE logs (errors name file:line)."""
+place), and the reader of text and CSV tables (plain or gzip-compressed; errors name file:line).
+The measurement readers built on them (UR RTDE logs, power CSVs) are in :mod:`viaopt.identify.logs`."""
 
 from __future__ import annotations
 
@@ -8,7 +9,6 @@ import csv
 import io
 import os
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -184,107 +184,3 @@ def read_csv_table(path: str | Path) -> CsvTable:
     header = [h.strip() for h in rows[0]]
     body = [(ln, r) for ln, r in enumerate(rows[1:], start=2) if r and any(c.strip() for c in r)]
     return CsvTable(p, header, body)
-
-# --------------------------------------------------------------------------- measurement files
-# Universal Robots RTDE logs (the CSV that UR's ``record.py`` writes): detected by the header
-# (``timestamp`` and ``actual_q_0`` … present), space- or comma-separated, LF/CRLF/CR line ends.
-# Columns used when present: ``timestamp`` [s], ``actual_q_i`` [rad], ``actual_qd_i`` [rad/s],
-# ``actual_current_i`` [A], ``target_moment_i`` [N·m, the controller's model torque],
-# ``joint_temperatures_i`` [°C], ``actual_robot_voltage`` [V], ``actual_robot_current`` [A],
-# ``target_q/qd/qdd_i`` and ``target_current_i`` [A] (the controller's set points), ``payload`` [kg] and
-# ``payload_cog_0..2`` [m] (the payload configured on the controller; its first sample).
-# Arm power = voltage × current [W].
-
-
-@dataclass(frozen=True)
-class RtdeLog:
-    """An RTDE recording; arrays (N,) or (N, n); optional columns are None when absent."""
-
-    path: str
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray | None
-    current: np.ndarray | None
-    target_moment: np.ndarray | None
-    temperature: np.ndarray | None
-    voltage: np.ndarray | None
-    robot_current: np.ndarray | None
-    target_q: np.ndarray | None = None
-    target_qd: np.ndarray | None = None
-    target_qdd: np.ndarray | None = None
-    target_current: np.ndarray | None = None
-    payload_kg: float | None = None
-    payload_cog_m: tuple[float, float, float] | None = None
-
-    @property
-    def power(self) -> np.ndarray:
-        """Arm power ``actual_robot_voltage × actual_robot_current`` [W]."""
-        if self.voltage is None or self.robot_current is None:
-            raise InputError(f"{self.path}: no actual_robot_voltage/actual_robot_current columns for the arm power")
-        return self.voltage * self.robot_current
-
-
-def _log_text(path: Path) -> str:
-    return read_text_file(path)
-
-
-def is_rtde(path: str | Path) -> bool:
-    """Whether a file looks like an RTDE log (by its header)."""
-    try:
-        head = _log_text(Path(path)).split("\n", 1)[0]
-    except InputError:
-        return False
-    cols = head.replace(",", " ").split()
-    return "timestamp" in cols and "actual_q_0" in cols
-
-
-def read_rtde(path: str | Path, n_axes: int = 6) -> RtdeLog:
-    """Read an RTDE CSV; errors name ``file:line``."""
-    p = Path(path)
-    text = _log_text(p)
-    first = text.split("\n", 1)[0]
-    delim = "," if first.count(",") >= first.count(" ") else " "
-    rows = list(csv.reader(io.StringIO(text), delimiter=delim, skipinitialspace=True))
-    rows = [r for r in rows if r and any(c.strip() for c in r)]
-    if not rows:
-        raise InputError(f"{p}: empty file")
-    header = [h.strip() for h in rows[0]]
-    idx = {h: i for i, h in enumerate(header)}
-    if "timestamp" not in idx or "actual_q_0" not in idx:
-        raise InputError(f"{p}:1: not an RTDE log (needs timestamp and actual_q_0 … columns)")
-
-    def col(name):
-        i = idx[name]
-        out = np.empty(len(rows) - 1)
-        for k, r in enumerate(rows[1:], start=2):
-            try:
-                out[k - 2] = float(r[i])
-            except (ValueError, IndexError):
-                raise InputError(f"{p}:{k}: column {name!r}: expected a number") from None
-        return out
-
-    def block(prefix):
-        names = [f"{prefix}_{i}" for i in range(n_axes)]
-        if not all(n in idx for n in names):
-            return None
-        return np.column_stack([col(n) for n in names])
-
-    t = col("timestamp")
-    if t.size < 2 or np.any(np.diff(t) <= 0):
-        raise InputError(f"{p}: timestamps must increase")
-    return RtdeLog(path=str(p), t=t, q=block("actual_q"), qd=block("actual_qd"), current=block("actual_current"),
-                   target_moment=block("target_moment"), temperature=block("joint_temperatures"),
-                   voltage=col("actual_robot_voltage") if "actual_robot_voltage" in idx else None,
-                   robot_current=col("actual_robot_current") if "actual_robot_current" in idx else None,
-                   target_q=block("target_q"), target_qd=block("target_qd"), target_qdd=block("target_qdd"),
-                   target_current=block("target_current"),
-                   payload_kg=float(col("payload")[0]) if "payload" in idx else None,
-                   payload_cog_m=tuple(float(col(f"payload_cog_{i}")[0]) for i in range(3))
-                   if all(f"payload_cog_{i}" in idx for i in range(3)) else None)
-
-
-def read_power_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Read a power CSV (``t`` [s], ``p_grid`` [W], optional ``phase``); errors name file:line."""
-    tab = read_csv_table(path)
-    t, pg = tab.column("t"), tab.column("p_grid")
-    return t, pg, (np.array(tab.text("phase")) if tab.has("phase") else None)

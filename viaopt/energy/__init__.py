@@ -1,4 +1,5 @@
-"""The paper's grid-energy model (§2): rectifier with brake resistor, exact integration, identification."""
+"""The paper's grid-energy model (§2): rectifier with brake resistor, exact integration (identification
+and validation against measurements: :mod:`viaopt.identify`)."""
 
 from .breakdown import energy_breakdown
 from .evaluate import Evaluation, Samples, evaluate_trajectory, sample_dynamics

@@ -1,12 +1,16 @@
-"""Identify the three constant powers of the energy model from one grid-power measurement
-with IDLE, HOLD and MOTION phases (paper §2.1):
+"""The energy constants and torque constants from a measurement (paper §2.1, and a UR RTDE log's
+arm side).
 
-``P_l,grid = P_idle``, ``P_brk = P_gen − P_idle``, ``P_l,DC = P_hold − P_gen``, where ``P_gen``
-is the plateau the grid power sits on while the drives generate (the rectifier clamps it there).
+Grid side: the three constant powers of the energy model from one grid-power measurement with IDLE,
+HOLD and MOTION phases, ``P_l,grid = P_idle``, ``P_brk = P_gen − P_idle``, ``P_l,DC = P_hold − P_gen``,
+where ``P_gen`` is the plateau the grid power sits on while the drives generate (the rectifier
+clamps it there).  Robust to noise: plateaus are medians; the noise level is the MAD of the HOLD
+samples, and ``P_gen`` is the median of the MOTION samples within 3 σ of the lowest MOTION level,
+the window shifted onto that plateau until it settles.
 
-Robust to noise: plateaus are medians; the noise level is the MAD of the HOLD samples, and
-``P_gen`` is the median of the MOTION samples within 3 σ of the lowest MOTION level, the window
-shifted onto that plateau until it settles.
+Arm side (a UR RTDE log): the torque constants from the controller's set points and the constant
+arm power with the copper losses from the measured arm power, each a bounded, guarded fit
+(:func:`viaopt.identify.lsq.bounded_lsq`).
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from .lsq import COND_MAX, bounded_lsq
 
 
 @dataclass(frozen=True)
@@ -30,11 +35,25 @@ class IdentifyResult:
     P_brk_W: float
 
     def as_dict(self) -> dict:
+        """The six powers [W] by name (docs/json.md)."""
         return dict(self.__dict__)
 
 
 def identify_powers(p_grid, phase) -> IdentifyResult:
-    """Identify P_l,grid, P_l,DC, P_brk [W] from grid power samples [W] and their phases."""
+    """Identify P_l,grid, P_l,DC, P_brk [W] from grid power samples and their phases.
+
+    Parameters
+    ----------
+    p_grid : (N,)
+        Grid power [W].
+    phase : (N,) of str
+        ``IDLE``, ``HOLD`` or ``MOTION`` per sample (case and blanks ignored); all three needed.
+
+    Returns
+    -------
+    IdentifyResult
+        The plateaus ``P_idle_W``, ``P_hold_W``, ``P_gen_W`` and the model's three constants [W].
+    """
     p = np.asarray(p_grid, dtype=float)
     ph = np.asarray([str(x).strip().upper() for x in phase])
     for name in ("IDLE", "HOLD", "MOTION"):
@@ -65,6 +84,20 @@ def detect_phases(t, p_grid, min_run_s: float = 0.5, window_s: float = 0.1) -> n
     median (σ from the median absolute deviation of sample-to-sample differences).  The lowest
     standstill level is IDLE, the highest HOLD (``P_hold > P_gen > P_idle``); runs at other levels
     (a long generator plateau) and everything else are MOTION.
+
+    Parameters
+    ----------
+    t, p_grid : (N,)
+        Time [s] and grid power [W].
+    min_run_s : float
+        Shortest standstill [s].
+    window_s : float
+        Width of the median filter the runs are found on [s].
+
+    Raises
+    ------
+    InputError
+        Without two standstill levels (IDLE and HOLD) in the trace.
     """
     t = np.asarray(t, float)
     p = np.asarray(p_grid, float)
@@ -98,138 +131,6 @@ def detect_phases(t, p_grid, min_run_s: float = 0.5, window_s: float = 0.1) -> n
         elif abs(lev - hi) <= tol:
             ph[a:b + 1] = "HOLD"
     return ph
-
-
-# --------------------------------------------------------------------------- guard rails of every linear fit
-
-#: a scaled regressor (unit-norm columns) with a larger condition number does not determine all its
-#: parameters: those along its weakest direction are kept at the starting file's values [-]
-COND_MAX = 100.0
-
-
-@dataclass(frozen=True)
-class BoundedFit:
-    """A bounded, scaled linear least-squares fit with its identifiability verdict.
-
-    ``names`` of the parameters, ``value`` (those not identified at their ``base`` value), ``se``
-    their standard errors (unconstrained, NaN where not fitted), ``identified`` per parameter,
-    ``at_bound`` per parameter (a fitted value on its physical bound), ``condition`` the condition
-    number of the scaled regressor of all parameters and ``condition_fitted`` of those fitted [-],
-    ``r2`` [-] and ``rms`` (the data's unit) of the residual, ``not_identified`` ``(name, reason)``.
-    """
-
-    names: tuple[str, ...]
-    value: np.ndarray
-    se: np.ndarray
-    identified: np.ndarray
-    at_bound: np.ndarray
-    condition: float
-    condition_fitted: float
-    r2: float
-    rms: float
-    not_identified: tuple[tuple[str, str], ...] = ()
-
-    def __getitem__(self, name: str) -> float:
-        return float(self.value[self.names.index(name)])
-
-
-def bounded_lsq(X, y, names, lower, upper, base, keep_order=None, cond_max: float = COND_MAX, strict=(),
-                fixed=None) -> BoundedFit:
-    """Fit ``y ≈ X θ`` with ``lower ≤ θ ≤ upper``, fixing what the data cannot determine at ``base``.
-
-    The columns are scaled to unit norm (so the verdict does not depend on the parameters' units).
-    While the scaled regressor of the free parameters has a condition number above ``cond_max``
-    (or a zero column), the parameter with the largest share of its weakest right singular vector
-    — among those with at least half the largest share, the one last in ``keep_order`` — is fixed
-    at its ``base`` value and moved to the known side.  The rest is solved by
-    :func:`scipy.optimize.lsq_linear` within the bounds (in the scaled variables).
-
-    Parameters
-    ----------
-    X : (N, p)
-        Regressor (any units; rows with a non-finite entry are left out).
-    y : (N,)
-        Data.
-    names : sequence of str, length p
-        Parameter names (for the verdicts).
-    lower, upper : (p,)
-        Physical bounds (``-inf``/``inf`` for none); ``lower < upper``.
-    base : (p,)
-        The starting file's values, used for parameters the data do not determine (clipped into
-        the bounds; NaN means "none": such a parameter is then reported NaN).
-    keep_order : sequence of str, optional
-        Names from the one to keep longest to the one to fix first (default ``names``).
-    cond_max : float
-        Largest acceptable condition number of the scaled regressor [-].
-    strict : sequence of str
-        Parameters that are not determined as soon as they take part in the weakest direction at
-        all (a share of at least 0.1 of its largest): fixing a partner at a guessed value would
-        bias them (a torque constant against the controller's unknown friction feed-forward).
-    fixed : dict, optional
-        ``{name: reason}``: parameters held at ``base`` from the start (the caller's own verdict).
-    """
-    from scipy.optimize import lsq_linear
-
-    X = np.asarray(X, float)
-    y = np.asarray(y, float)
-    names = tuple(names)
-    p = len(names)
-    lo, hi = np.asarray(lower, float), np.asarray(upper, float)
-    b = np.clip(np.asarray(base, float), lo, hi)
-    rank = {n: k for k, n in enumerate(keep_order or names)}
-    ok = np.all(np.isfinite(X), axis=1) & np.isfinite(y)
-    X, y = X[ok], y[ok]
-    norm = np.sqrt(np.sum(X * X, axis=0))
-    why: dict[int, str] = {names.index(n): r for n, r in (fixed or {}).items()}
-    free = [j for j in range(p) if j not in why]
-    for j in list(free):
-        if not norm[j] > 0 or y.size < p:
-            why[j] = ("its regressor is zero throughout the log" if not norm[j] > 0
-                      else f"only {y.size} samples for {p} parameters")
-            free.remove(j)
-
-    def cond_of(cols):
-        if not cols:
-            return 1.0, None
-        sv, vt = np.linalg.svd(X[:, cols] / norm[cols], full_matrices=False)[1:]
-        return (float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")), vt[-1]
-
-    cond_all = cond_of([j for j in range(p) if norm[j] > 0])[0]
-    while free:
-        c, v = cond_of(free)
-        if c <= cond_max:
-            break
-        share = np.abs(v)
-        cand = [free[k] for k in range(len(free)) if names[free[k]] in strict and share[k] >= 0.1 * share.max()]
-        cand = cand or [free[k] for k in range(len(free)) if share[k] >= 0.5 * share.max()]
-        drop = max(cand, key=lambda j: rank.get(names[j], p))
-        partners = [names[free[k]] for k in range(len(free)) if free[k] != drop and share[k] >= 0.1 * share.max()]
-        why[drop] = (f"not determined by the log: the scaled regressor's condition number is {c:.3g} > {cond_max:g}"
-                     + (f" (nearly a combination of {', '.join(partners)})" if partners else ""))
-        free.remove(drop)
-    value = b.copy()
-    fixed = [j for j in range(p) if j not in free]
-    known = X[:, fixed] @ np.where(np.isfinite(b[fixed]), b[fixed], 0.0) if fixed else np.zeros_like(y)
-    r = y - known
-    se = np.full(p, np.nan)
-    at = np.zeros(p, bool)
-    cond_fit = cond_of(free)[0]
-    if free:
-        A = X[:, free] / norm[free]
-        sol = lsq_linear(A, r, bounds=(lo[free] * norm[free], hi[free] * norm[free]), method="bvls")
-        value[free] = sol.x / norm[free]
-        r = r - A @ sol.x
-        dof = max(y.size - len(free), 1)
-        cov = float(r @ r) / dof * np.linalg.pinv(A.T @ A)
-        se[free] = np.sqrt(np.maximum(np.diag(cov), 0.0)) / norm[free]
-        tol = 1e-9 * np.maximum(1.0, np.abs(value[free]))
-        at[free] = (np.abs(value[free] - lo[free]) <= tol) | (np.abs(value[free] - hi[free]) <= tol)
-    ss_tot = float(np.sum((y - y.mean()) ** 2)) if y.size else 0.0
-    return BoundedFit(names=names, value=value, se=se, identified=np.isin(np.arange(p), free), at_bound=at,
-                      condition=cond_all, condition_fitted=cond_fit,
-                      r2=1.0 - float(r @ r) / ss_tot if ss_tot > 0 else float("nan"),
-                      rms=float(np.sqrt(np.mean(r * r))) if y.size else float("nan"),
-                      not_identified=tuple((names[j], why[j]) for j in range(p) if j in why))
 
 
 # --------------------------------------------------------------------------- arm-side (UR RTDE) fits

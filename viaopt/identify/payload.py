@@ -5,7 +5,7 @@ The gear torque is linear in the inertial parameters of the link that carries th
 al. 1986; Pinocchio's ``computeJointTorqueRegressor``), so the difference between the controller's
 torques and the model of the bare arm, ``Δτ = Y(q, q̇, q̈) π``, is fitted by least squares for the
 payload's mass ``m ≥ 0`` and first moment ``m c`` (bounded and guarded:
-:func:`viaopt.energy.identify.bounded_lsq`); the payload is taken as a point mass, whose
+:func:`viaopt.identify.lsq.bounded_lsq`); the payload is taken as a point mass, whose
 rotational inertia about the link origin, ``m (|c|² 1 − c cᵀ)``, is moved to the known side and the
 fit repeated until ``c`` settles (an own rotational inertia of a small payload is below the noise
 of a short log and is not fitted).
@@ -17,8 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import dynamics as dyn
-from .model import Robot
+from ..robot import dynamics as dyn
+from ..robot.model import Robot
+from .lsq import bounded_lsq
 
 #: a payload lighter than this, or one whose mass has a larger relative standard error, is "none" [kg, -]
 MIN_MASS_KG = 0.05
@@ -79,8 +80,6 @@ def fit_payload(bare: Robot, q, qd, qdd, tau_controller) -> PayloadFit:
         The controller's model torques [N·m, joint side] (``target_moment``).
     """
     import pinocchio as pin
-
-    from ..energy.identify import bounded_lsq
 
     tau = np.asarray(tau_controller, float)
     dtau = (tau - dyn.gear_torques(bare, q, qd, qdd)).reshape(-1)

@@ -1,0 +1,267 @@
+"""Friction identification from a recorded motion (Johnson & Lorenz 1992, the paper's reference).
+
+The one friction fitter of viaopt (:func:`fit_friction`, for both ``viaopt identify`` and
+``viaopt identify-friction``).  Per axis, the measured motor torque minus the model's rigid-body part
+(``gear/u + J_m u q̈``, counterbalance and payload included) is fitted by least squares to
+``f_c sgn(ω) + f_v ω`` with the same smooth sign as the model
+(:data:`viaopt.robot.dynamics.FRICTION_SMOOTHING_RAD_S`); samples where the axis barely moves (|ω|
+below ``min_speed``) carry no friction information and are left out.  With motor temperatures, the
+fit is repeated per temperature band (the paper's Fig. 6/7).  :func:`write_friction` puts the fits
+into a drive file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..robot import dynamics as dyn
+from ..robot.model import Robot
+from .lsq import COND_MAX, bounded_lsq
+
+#: below this R² a friction fit is reported with a warning [-]
+R2_WARN = 0.5
+#: fewer moving samples than this do not identify an axis' friction (guarded fit)
+MIN_MOVING_SAMPLES = 8
+#: a band with fewer moving samples than this gives no plain fit (``guarded=False``)
+MIN_PLAIN_SAMPLES = 3
+
+_NAN = float("nan")
+
+
+@dataclass(frozen=True)
+class FrictionFit:
+    """One axis' (and temperature band's) identified motor-side friction.
+
+    Attributes
+    ----------
+    axis : str
+        The axis name.
+    coulomb_Nm, viscous_Nms : float
+        Coulomb [N·m] and viscous [N·m·s/rad] coefficient, motor side (NaN when not identified;
+        both ≥ 0 from the guarded fit, free signs from the plain one).
+    r2, rms_Nm : float
+        Fit quality [-] and RMS residual [N·m].
+    samples : int
+        Moving samples fitted.
+    identified : bool
+        False, with the ``reason``, when the log cannot determine it.
+    warning : str or None
+        Why a written fit is doubtful (R² below :data:`R2_WARN`, a coefficient held at 0 by the
+        constraint or kept at the robot file's value).
+    max_speed_rad_s : float
+        The fastest joint speed among the fitted samples [rad/s].
+    speed_range_rad_s, torque_range_Nm : (float, float)
+        ``|q̇|`` [rad/s] and the measured motor torque [N·m] of the fitted samples.
+    condition : float
+        The scaled regressor's condition number [-].
+    not_identified : tuple of str
+        Coefficients kept at the robot file's values.
+    temperature_C : float or None
+        The band's mean motor temperature [°C], None without bands.
+    """
+
+    axis: str
+    coulomb_Nm: float
+    viscous_Nms: float
+    r2: float
+    rms_Nm: float
+    samples: int
+    identified: bool = True
+    reason: str | None = None
+    warning: str | None = None
+    max_speed_rad_s: float = _NAN
+    speed_range_rad_s: tuple[float, float] = (_NAN, _NAN)
+    torque_range_Nm: tuple[float, float] = (_NAN, _NAN)
+    condition: float = _NAN
+    not_identified: tuple[str, ...] = ()
+    temperature_C: float | None = None
+
+    def as_dict(self, keys: tuple[str, ...]) -> dict:
+        """The fields named in ``keys`` (:data:`IDENTIFY_KEYS` or :data:`BAND_KEYS`), in field order."""
+        return {k: v for k, v in asdict(self).items() if k in keys}
+
+
+#: the fields of one axis in ``viaopt identify --json`` ``friction`` (docs/json.md)
+IDENTIFY_KEYS = ("axis", "coulomb_Nm", "viscous_Nms", "r2", "rms_Nm", "samples", "identified", "reason", "warning",
+                 "max_speed_rad_s", "speed_range_rad_s", "torque_range_Nm", "condition", "not_identified")
+#: the fields of one fit in ``viaopt identify-friction --json`` ``fits`` (docs/json.md)
+BAND_KEYS = ("axis", "coulomb_Nm", "viscous_Nms", "r2", "rms_Nm", "samples", "temperature_C")
+
+
+def _bands(temperature, band_C: float | None, i: int, n_samples: int) -> list[tuple[np.ndarray, np.ndarray | None]]:
+    """``[(samples of the band, axis i's temperatures [°C] or None)]``: one per band of width
+    ``band_C`` [°C] when temperatures are given, else one of all samples."""
+    if temperature is not None and band_C:
+        T = np.asarray(temperature, float)[:, i]
+        edges = np.arange(np.floor(T.min() / band_C) * band_C, T.max() + band_C, band_C)
+        return [((T >= a) & (T < a + band_C), T) for a in edges]
+    return [(np.ones(n_samples, dtype=bool), None)]
+
+
+def _regressor(w: np.ndarray) -> np.ndarray:
+    """``[sgn ω, ω]`` with the model's smooth sign, shape (N, 2), of motor speeds ``w`` [rad/s]."""
+    return np.column_stack([np.tanh(w / dyn.FRICTION_SMOOTHING_RAD_S), w])
+
+
+def _plain_fit(axis: str, w: np.ndarray, y: np.ndarray, temperature_C: float | None) -> FrictionFit:
+    """Unconstrained least squares of the residual torques ``y`` [N·m] at motor speeds ``w`` [rad/s]."""
+    X = _regressor(w)
+    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+    ss_res = float(np.sum((y - X @ coef) ** 2))
+    ss_tot = float(np.sum((y - y.mean()) ** 2)) or 1e-300
+    return FrictionFit(axis=axis, coulomb_Nm=float(coef[0]), viscous_Nms=float(coef[1]), r2=1.0 - ss_res / ss_tot,
+                       rms_Nm=float(np.sqrt(ss_res / y.size)), samples=int(y.size), temperature_C=temperature_C)
+
+
+def _guarded_fit(axis: str, w, y, aq, tau, base, cond_max: float, temperature_C: float | None) -> FrictionFit:
+    """``f_c, f_v ≥ 0`` by :func:`~viaopt.identify.lsq.bounded_lsq` of the residual torques ``y``
+    [N·m] at motor speeds ``w`` [rad/s], with its warnings; ``aq`` the fitted |q̇| [rad/s], ``tau``
+    the fitted measured torques [N·m], ``base`` the robot file's ``(f_c, f_v)``."""
+    X = _regressor(w)
+    fit = bounded_lsq(X, y, ("coulomb_Nm", "viscous_Nms"), [0.0, 0.0], [np.inf, np.inf], base, cond_max=cond_max)
+    warn = [f"{name} {why}; kept the robot file's {fit[name]:.4g}" for name, why in fit.not_identified]
+    if fit.identified.all():
+        free, *_ = np.linalg.lstsq(X, y, rcond=None)
+        if np.any(free < 0):
+            warn.append(f"unconstrained fit f_c = {free[0]:.3g} N·m, f_v = {free[1]:.3g} N·m·s/rad has a negative "
+                        "coefficient: non-negative fit used")
+    elif fit.at_bound[fit.identified].any():
+        warn.append("the fitted coefficient sits on its bound 0 (the unbounded fit is negative)")
+    if fit.r2 < R2_WARN:
+        warn.append(f"R² = {fit.r2:.3f} < {R2_WARN}: friction explains little of the residual torque")
+    return FrictionFit(axis=axis, coulomb_Nm=fit["coulomb_Nm"], viscous_Nms=fit["viscous_Nms"], r2=fit.r2,
+                       rms_Nm=fit.rms, samples=int(y.size), warning="; ".join(warn) or None,
+                       max_speed_rad_s=float(aq.max()), speed_range_rad_s=(float(aq.min()), float(aq.max())),
+                       torque_range_Nm=(float(tau.min()), float(tau.max())), condition=fit.condition,
+                       not_identified=tuple(name for name, _ in fit.not_identified), temperature_C=temperature_C)
+
+
+def fit_friction(robot: Robot, q, qd, qdd, tau_motor, temperature=None, band_C: float | None = None,
+                 min_speed: float = 1.0, guarded: bool = True, cond_max: float | None = None) -> list[FrictionFit]:
+    """Fit ``f_c``, ``f_v`` per axis (and per temperature band) to measured motor torques minus the
+    rigid-body model.
+
+    Guarded (``viaopt identify``): every axis (band) gets a verdict: fewer than
+    :data:`MIN_MOVING_SAMPLES` samples above ``min_speed`` → not identified, with the reason; a
+    coefficient the log does not determine (the scaled regressor ``[sgn ω, ω]`` worse conditioned
+    than ``cond_max``, e.g. an axis that always moves at one speed) → kept at the robot file's value,
+    with a warning; ``f_c, f_v ≥ 0``, and a negative unconstrained coefficient gives the
+    non-negative fit with a warning naming the unconstrained value; R² < :data:`R2_WARN` → a
+    warning.  Nothing is dropped or clamped silently.  Plain (``guarded=False``, ``viaopt
+    identify-friction``): unconstrained least squares, signs free (:func:`write_friction` writes a
+    negative value as 0 and says so); a band of fewer than :data:`MIN_PLAIN_SAMPLES` moving samples
+    is left out.
+
+    Parameters
+    ----------
+    robot : Robot
+        The model (its rigid-body part is subtracted; its friction is the guarded fit's fallback).
+    q, qd, qdd : (N, n)
+        Joint positions [rad], velocities [rad/s], accelerations [rad/s²].
+    tau_motor : (N, n)
+        Measured motor torque [N·m] (e.g. current × torque constant).
+    temperature : (N, n), optional
+        Motor temperatures [°C]; with ``band_C`` the fit is made per band of that width [°C].
+    min_speed : float
+        Motor speeds below this [rad/s] are left out.
+    guarded : bool
+        The bounded fit with a verdict per axis (True) or the plain least-squares fit (False).
+    cond_max : float, optional
+        Largest acceptable condition number [-] of the guarded fit (default
+        :data:`viaopt.identify.lsq.COND_MAX`).
+
+    Returns
+    -------
+    list of FrictionFit
+        Per axis, and per band within an axis.
+    """
+    q, qd, qdd, tau = (np.asarray(x, dtype=float) for x in (q, qd, qdd, tau_motor))
+    u = robot.gear_ratio
+    resid = tau - (dyn.gear_torques(robot, q, qd, qdd) / u + robot.rotor_inertia * u * qdd)
+    omega = u * qd
+    fc0, fv0 = robot.friction() if guarded else (None, None)
+    cond = COND_MAX if cond_max is None else cond_max
+    out = []
+    for i, ax in enumerate(robot.axes):
+        for band, T in _bands(temperature, band_C, i, q.shape[0]):
+            sel = band & (np.abs(omega[:, i]) > min_speed)
+            n = int(sel.sum())
+            t_C = float(T[sel].mean()) if T is not None and n else None
+            if not guarded:
+                if n >= MIN_PLAIN_SAMPLES:
+                    out.append(_plain_fit(ax.name, omega[sel, i], resid[sel, i], t_C))
+            elif n < MIN_MOVING_SAMPLES:
+                top = float(np.max(np.abs(qd[band, i]))) if qd[band, i].size else 0.0
+                out.append(FrictionFit(ax.name, _NAN, _NAN, _NAN, _NAN, n, False,
+                                       f"moved faster than {min_speed / u[i]:.3g} rad/s in only {n} samples "
+                                       f"(fastest {top:.3g} rad/s; {MIN_MOVING_SAMPLES} needed)", temperature_C=t_C))
+            else:
+                out.append(_guarded_fit(ax.name, omega[sel, i], resid[sel, i], np.abs(qd[sel, i]), tau[sel, i],
+                                        [fc0[i], fv0[i]], cond, t_C))
+    return out
+
+
+def write_friction(path, fits: list[FrictionFit], template=None) -> None:
+    """Update a drive file's friction in place of the old values, keeping its comments (tomlkit).
+
+    One fit per axis sets ``coulomb_Nm``/``viscous_Nms`` with a provenance comment (R², samples, and
+    when a fitted value was negative and written as 0, or R² is below :data:`R2_WARN`, that too);
+    several (temperature bands) write a ``friction = [{temperature_C, coulomb_Nm, viscous_Nms}, …]``
+    list.  Written atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        The drive file to update, or to create.
+    fits : list of FrictionFit
+        From :func:`fit_friction` (coefficients [N·m], [N·m·s/rad]; temperatures [°C]).
+    template : path-like, optional
+        The drive file a missing ``path`` is created from, its relative URDF path rewritten to stay
+        valid from the new file's folder; without it a missing ``path`` raises FileNotFoundError.
+    """
+    import os
+    from pathlib import Path
+
+    import tomlkit
+
+    from ..fileio import atomic_write_text
+
+    p = Path(path)
+    if p.exists():
+        doc = tomlkit.parse(p.read_text(encoding="utf-8"))
+    else:  # a new file: the template (the robot's own drive file), its URDF path made relative to p
+        if template is None:
+            raise FileNotFoundError(p)
+        src = Path(template)
+        doc = tomlkit.parse(src.read_text(encoding="utf-8"))
+        urdf = doc.get("robot", {}).get("urdf")
+        if isinstance(urdf, str) and ":" not in urdf and not Path(urdf).is_absolute():
+            target = (src.parent / urdf).resolve()
+            doc["robot"]["urdf"] = os.path.relpath(target, p.resolve().parent)
+    by_axis: dict[str, list[FrictionFit]] = {}
+    for f in fits:
+        by_axis.setdefault(f.axis, []).append(f)
+    for i, ax in enumerate(doc["axes"]):
+        name = ax.get("name", f"A{i + 1}")
+        fs = by_axis.get(name)
+        if not fs:
+            continue
+        if len(fs) == 1 and fs[0].temperature_C is None:
+            f = fs[0]
+            for key, v, nd in (("coulomb_Nm", f.coulomb_Nm, 8), ("viscous_Nms", f.viscous_Nms, 10)):
+                item = tomlkit.item(round(max(v, 0.0), nd))  # the old value's comment (an estimate) is replaced
+                item.comment(f"[FIT identify-friction] R² {f.r2:.2f}, {f.samples} samples"
+                             + (f"; fitted {v:.3g} < 0, written as 0" if v < 0 else "")
+                             + (f"; R² below {R2_WARN}: doubtful" if f.r2 < R2_WARN else ""))
+                ax[key] = item
+        else:
+            arr = tomlkit.array()
+            for f in sorted(fs, key=lambda f: f.temperature_C or 0.0):
+                t = tomlkit.inline_table()
+                t.update({"temperature_C": round(f.temperature_C or 0.0, 2),
+                          "coulomb_Nm": round(max(f.coulomb_Nm, 0), 8), "viscous_Nms": round(max(f.viscous_Nms, 0), 10)})
+                arr.append(t)
+            ax["friction"] = arr
+    atomic_write_text(p, tomlkit.dumps(doc))
