@@ -38,3 +38,13 @@ def test_every_command_and_option_is_documented():
             for opt in param.opts:
                 if opt.startswith("--") and opt not in ("--help",):
                     assert opt in section, f"{name} {opt} is not documented in its section"
+
+
+def test_every_robot_file_range_is_documented():
+    from viaopt.robot.model import SANE
+
+    text = (ROOT / "docs" / "robot-file.md").read_text(encoding="utf-8").split("## Accepted ranges", 1)[1]
+    for key, (lo, hi, unit) in SANE.items():
+        row = next((ln for ln in text.splitlines() if ln.startswith(f"| `{key}` |")), None)
+        assert row is not None, f"docs/robot-file.md: no accepted-range row for {key}"
+        assert f"to {hi:g}" in row, (key, row)
