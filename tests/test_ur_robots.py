@@ -109,6 +109,11 @@ def test_identification_recovers_known_friction_within_3_percent(tmp_path):
         assert f.coulomb_Nm == pytest.approx(fc_true[i], rel=0.03), f
         assert f.viscous_Nms == pytest.approx(fv_true[i], rel=0.03), f
         assert f.r2 > 0.9
+    # the guarded fit (viaopt identify) of the same data: every coefficient positive and determined, so
+    # the bounded solution is the plain one
+    for f, g in zip(fits, fit_friction(r, q, qd, qdd, tau_noisy)):
+        assert g.identified and not g.not_identified and g.warning is None, g
+        assert (g.coulomb_Nm, g.viscous_Nms, g.r2) == pytest.approx((f.coulomb_Nm, f.viscous_Nms, f.r2), rel=1e-9)
     # per temperature band (two bands, different friction)
     temp = np.where(t[:, None] < 3, 30.0, 50.0) * np.ones(6)
     tau2 = tau_noisy + np.where(t[:, None] < 3, 0.0, 0.5 * fc_true * np.tanh(om / dyn.FRICTION_SMOOTHING_RAD_S))
