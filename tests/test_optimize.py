@@ -218,49 +218,45 @@ def test_a_planner_bug_in_one_start_propagates_and_stops_the_others(kr210, paper
                         planner=_FailingPlanner())
 
 
-class _SlowProblem:
-    """A stand-in problem for the worker processes: a candidate takes p[0] seconds and is p[1]; a
-    negative p[1] is a planner bug."""
+def _slow_value(state, item):
+    """A stand-in evaluation for the worker processes: item (p, dt) takes p[0] seconds and is
+    p[1] + dt + state; a negative p[1] is a planner bug."""
+    import time
 
-    _pool = None
-
-    def _evaluate(self, p, dt):
-        import time
-
-        time.sleep(float(p[0]))
-        if p[1] < 0:
-            raise ValueError(f"bug at {p[1]}")
-        return float(p[1]) + dt
+    p, dt = item
+    time.sleep(float(p[0]))
+    if p[1] < 0:
+        raise ValueError(f"bug at {p[1]}")
+    return float(p[1]) + dt + state
 
 
 def test_workers_after_a_cancelled_wait_and_a_worker_error_answer_the_right_points():
-    """The optimizer's worker processes (one pipe each): a wait cancelled mid-way leaves answers in the
-    pipes, which the next evaluation must drop, not take for its own; a worker's exception is raised
+    """The worker processes (viaopt.parallel, one pipe each): a wait cancelled mid-way leaves answers in
+    the pipes, which the next evaluation must drop, not take for its own; a worker's exception is raised
     in the parent and the workers keep serving; chunks come back in the points' order."""
     import threading
 
-    from viaopt.optimize.core import SolveCancelled, _candidate_pool
+    from viaopt.parallel import Cancelled, WorkerPool
 
-    prob = _SlowProblem()
-    with _candidate_pool(prob, 2) as pool:
-        assert pool is not None and prob._pool is pool
+    with WorkerPool(2, 0.0, _slow_value) as pool:
         cancelled = threading.Event()
         timer = threading.Timer(0.1, cancelled.set)
         timer.start()
-        with pytest.raises(SolveCancelled):
-            pool.evaluate([np.array([0.4, 100.0]), np.array([0.4, 200.0]), np.array([0.4, 300.0])], 0.0, cancelled)
+        with pytest.raises(Cancelled):
+            pool.map([(np.array([0.4, 100.0]), 0.0), (np.array([0.4, 200.0]), 0.0), (np.array([0.4, 300.0]), 0.0)],
+                     cancelled)
         timer.join()
         cancelled.clear()
-        points = [np.array([0.0, float(k)]) for k in range(7)]
-        assert pool.evaluate(points, 0.5, cancelled) == [k + 0.5 for k in range(7)]
+        points = [(np.array([0.0, float(k)]), 0.5) for k in range(7)]
+        assert pool.map(points, cancelled) == [k + 0.5 for k in range(7)]
         with pytest.raises(ValueError, match="bug at -1"):
-            pool.evaluate([np.array([0.0, 1.0]), np.array([0.0, -1.0])], 0.0, cancelled)
-        assert pool.evaluate([np.array([0.0, 9.0])], 0.0, cancelled) == [9.0]
+            pool.map([(np.array([0.0, 1.0]), 0.0), (np.array([0.0, -1.0]), 0.0)], cancelled)
+        assert pool.map([(np.array([0.0, 9.0]), 0.0)], cancelled) == [9.0]
         # concurrent callers share the two workers and each gets its own points
         out = {}
 
         def run(tag):
-            out[tag] = pool.evaluate([np.array([0.01, tag + k]) for k in range(5)], 0.0, cancelled)
+            out[tag] = pool.map([(np.array([0.01, tag + k]), 0.0) for k in range(5)], cancelled)
 
         threads = [threading.Thread(target=run, args=(10.0 * i,)) for i in range(4)]
         for t in threads:
@@ -278,7 +274,7 @@ def test_workers_after_a_cancelled_wait_and_a_worker_error_answer_the_right_poin
         failures = 0
         for k in range(6):
             try:
-                assert pool.evaluate([np.array([0.0, float(k)]), np.array([0.0, k + 0.5])], 0.0, cancelled) \
+                assert pool.map([(np.array([0.0, float(k)]), 0.0), (np.array([0.0, k + 0.5]), 0.0)], cancelled) \
                     == [float(k), k + 0.5]
             except RuntimeError as exc:
                 assert "ended unexpectedly" in str(exc)
@@ -288,5 +284,21 @@ def test_workers_after_a_cancelled_wait_and_a_worker_error_answer_the_right_poin
         pool._procs[1].join(5)
         with pytest.raises(RuntimeError, match="ended"):
             for _ in range(3):
-                pool.evaluate([np.array([0.0, 1.0])], 0.0, cancelled)
+                pool.map([(np.array([0.0, 1.0]), 0.0)], cancelled)
+
+
+def test_the_optimizer_lends_its_problem_to_the_pool_only_while_it_solves(kr210, paper):
+    """_candidate_pool: the problem's pool is set inside the block and None after it; one worker (or no
+    fork) means no pool at all."""
+    from viaopt.optimize.core import MotionProblem, _candidate_pool
+
+    traj, _ = paper
+    qa, qb = traj["T1"]
+    prob = MotionProblem(kr210, qa, motion(qb), OptimizeOptions(objective="time"))
+    with _candidate_pool(prob, 1) as pool:
+        assert pool is None and prob._pool is None
+    with _candidate_pool(prob, 2) as pool:
+        assert pool is not None and prob._pool is pool
+        p = prob.starts()[0]
+        assert pool.map([(p, 0.01)])[0].travel_time_s == prob._evaluate(p, 0.01).travel_time_s
     assert prob._pool is None

@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,6 +32,7 @@ import numpy as np
 
 from ..errors import InputError, ViaoptError
 from ..numeric import forward_jacobian
+from ..parallel import WorkerPool
 from .measurements import Measurement, read_measurements
 from .parameters import DEFAULT_PARAMETERS, ParameterSet
 
@@ -175,13 +175,6 @@ class CalibrationResult:
 
 
 # ---------------------------------------------------------------------------------- evaluation
-_W: dict = {}  # per-process state of the workers: start doc, its path, parameter set, rows, options
-
-
-def _init_worker(doc: dict, path: str, names, bounds, rows, planner: dict, dt: float) -> None:
-    _W.update(pset=ParameterSet(doc, names, bounds), path=Path(path), rows=rows, planner=planner, dt=dt)
-
-
 def _predict_rows(pset: ParameterSet, path: Path, rows: Sequence[Measurement], planner: dict, dt: float,
                   x: np.ndarray) -> list[tuple]:
     """(time [s], energy [J], peak grid power [W], trace residual samples or None, error) per row."""
@@ -213,14 +206,17 @@ def _predict_rows(pset: ParameterSet, path: Path, rows: Sequence[Measurement], p
     return out
 
 
-def _worker_predict(x: np.ndarray, idx: Sequence[int]) -> list[tuple]:
-    return _predict_rows(_W["pset"], _W["path"], [_W["rows"][i] for i in idx], _W["planner"], _W["dt"], x)
+def _predict_item(state: dict, item) -> list[tuple]:
+    """A worker's prediction (:func:`_predict_rows`) of the rows ``idx`` at ``x``: ``item`` is (x, idx)."""
+    x, idx = item
+    return _predict_rows(state["pset"], state["path"], [state["rows"][i] for i in idx], state["planner"],
+                         state["dt"], x)
 
 
 class _Problem:
     """Residuals and parallel forward-difference Jacobian of one fit (rows ``idx`` of the table)."""
 
-    def __init__(self, pset: ParameterSet, rows, idx, opts: CalibrationOptions, pool: Executor | None,
+    def __init__(self, pset: ParameterSet, rows, idx, opts: CalibrationOptions, pool: WorkerPool | None,
                  progress: Callable[[str], None] | None, label: str):
         self.pset, self.rows, self.idx, self.opts, self.pool = pset, rows, list(idx), opts, pool
         self.progress, self.label = progress, label
@@ -234,7 +230,7 @@ class _Problem:
             return [_predict_rows(self.pset, self.path, [self.rows[i] for i in self.idx], self.opts.planner,
                                   self.opts.dt, x) for x in xs]
         # the workers get only the training rows' indices; the measured figures stay here
-        return list(self.pool.map(_worker_predict, xs, [self.idx] * len(xs)))
+        return self.pool.map([(x, self.idx) for x in xs])
 
     def residual_from(self, x: np.ndarray, preds: list[tuple]) -> np.ndarray:
         o = self.opts
@@ -332,9 +328,9 @@ def calibrate(measurements_path: str | Path | Sequence[Measurement], robot, opti
         raise InputError(f"planner options: {e}") from None
     pool = None
     if opts.workers > 1:
-        pool = ProcessPoolExecutor(max_workers=opts.workers, initializer=_init_worker,
-                                   initargs=(doc, str(path), list(opts.parameters), opts.bounds, rows,
-                                             dict(opts.planner), opts.dt))
+        pool = WorkerPool(opts.workers, {"pset": ParameterSet(doc, list(opts.parameters), opts.bounds),
+                                         "path": path, "rows": rows, "planner": dict(opts.planner), "dt": opts.dt},
+                          _predict_item)
     try:
         all_idx = list(range(len(rows)))
         prob = _Problem(pset, rows, all_idx, opts, pool, progress, "fit")
@@ -363,7 +359,7 @@ def calibrate(measurements_path: str | Path | Sequence[Measurement], robot, opti
             cv = [rf for _, rf in sorted(cv, key=lambda c: c[0])]
     finally:
         if pool is not None:
-            pool.shutdown(cancel_futures=True)
+            pool.close()
     fitted = pset.apply(x)
     return CalibrationResult(params, fit, cv, bool(sol.status > 0), str(sol.message),
                              float(sol.cost), not_ident, fitted, prob.nfev, x)

@@ -46,6 +46,7 @@ from ..errors import InputError, PlanningError
 from ..modes import Objective
 from ..numeric import forward_jacobian
 from ..overrides import applied_overrides
+from ..parallel import FORK, Cancelled, WorkerPool
 from ..pipeline import default_planner, plan_and_evaluate
 from ..planning.trajectory import ZERO_LENGTH_MESSAGE, Motion, Planner
 from ..robot import dynamics as dyn
@@ -61,8 +62,8 @@ TIME_MARGIN = 2e-5
 OBJECTIVES = tuple(m.value for m in Objective)
 
 
-class SolveCancelled(RuntimeError):
-    """A start stopped because the solve was cancelled (another start failed, or an interrupt)."""
+#: a start stopped because the solve was cancelled (another start failed, or an interrupt)
+SolveCancelled = Cancelled
 _AXIS_NAMES = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
 
 
@@ -391,7 +392,7 @@ class MotionProblem:
                 if self._pool is None:
                     results = [self._evaluate(p, dt) for p in todo]
                 else:
-                    results = self._pool.evaluate(todo, dt, self._cancelled)
+                    results = self._pool.map([(p, dt) for p in todo], self._cancelled)
                 with self._lock:
                     for k, c in zip(mine, results):
                         self._cache[k] = c
@@ -543,9 +544,6 @@ class MotionProblem:
         return True, ""
 
 
-_WORKER_PROBLEM: "MotionProblem | None" = None
-
-
 def _run_start(problem: "MotionProblem", p0: np.ndarray, maxiter: int):
     """One SLSQP run: (x, iterations, message, the points it asked for (set of cache keys))."""
     problem._visits.keys = visited = set()
@@ -582,181 +580,27 @@ def _threaded_starts(prob: "MotionProblem", points, maxiter: int, progress, labe
         prob._cancelled.clear()
 
 
-def _worker_loop(conn):
-    """A worker process: evaluate the chunks of points its pipe brings (``(points, dt)``), answer
-    ``(True, candidates)`` or ``(False, exception)``, until ``None`` or the pipe closes.  It ignores
-    Ctrl-C: the parent cancels the solve and ends the workers."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        while True:
-            try:
-                job = conn.recv()
-            except EOFError:
-                return
-            if job is None:
-                return
-            points, dt = job
-            try:
-                answer = (True, [_WORKER_PROBLEM._evaluate(p, dt) for p in points])
-            except BaseException as exc:  # a planner bug: raised in the parent
-                answer = (False, exc)
-            try:
-                conn.send(answer)
-            except Exception as exc:  # an exception that does not pickle
-                conn.send((False, RuntimeError(f"{type(answer[1]).__name__}: {answer[1]} ({exc})")))
-    finally:
-        conn.close()
-
-
-class _Workers:
-    """Forked processes that evaluate candidates, each on a pipe of its own (no pool threads: every
-    message costs the solver's process a send and a receive, and no worker-, task- or result-handler
-    thread competes with the solver's threads for the interpreter).
-
-    A calling thread takes every worker that is idle (waiting for the first if none is), splits its
-    points into that many contiguous chunks, sends them and collects the answers, so concurrent starts
-    share the workers without a scheduler; a thread holds workers only while it waits for their answers,
-    so it cannot deadlock another.  A wait cancelled mid-way leaves its workers' answers unread: the next
-    user of such a worker reads and drops them first.
-    """
-
-    def __init__(self, ctx, n: int):
-        import queue
-
-        self._idle: "queue.Queue" = queue.Queue()
-        self._procs = []
-        self._conns = []
-        self._alive = n  # workers not known to have ended
-        self._lock = threading.Lock()
-        for _ in range(n):
-            mine, theirs = ctx.Pipe()
-            proc = ctx.Process(target=_worker_loop, args=(theirs,), daemon=True)
-            proc.start()
-            theirs.close()
-            self._procs.append(proc)
-            self._conns.append(mine)
-            self._idle.put([mine, 0, True])  # (pipe, answers not read yet, alive)
-
-    def _take(self, cancelled: threading.Event) -> list:
-        import queue
-
-        free = []
-        while not free:
-            if self._alive == 0:
-                raise RuntimeError("every worker process of the optimizer has ended")
-            try:
-                free.append(self._idle.get(timeout=0.05))
-            except queue.Empty:
-                if cancelled.is_set():
-                    raise SolveCancelled("the solve was cancelled") from None
-        while True:
-            try:
-                free.append(self._idle.get_nowait())
-            except queue.Empty:
-                return free
-
-    def _give_back(self, slots) -> None:
-        """Return the slots to the idle ones; a dead worker's is dropped (the others go on)."""
-        for slot in slots:
-            if slot[2]:
-                self._idle.put(slot)
-            else:
-                with self._lock:
-                    self._alive -= 1
-
-    @staticmethod
-    def _receive(slot, cancelled: threading.Event):
-        conn = slot[0]
-        while True:
-            while not conn.poll(0.05):
-                if cancelled.is_set():
-                    raise SolveCancelled("the solve was cancelled")
-            try:
-                ok, value = conn.recv()
-            except (EOFError, OSError):
-                slot[2] = False  # not given out again
-                raise RuntimeError("a worker process of the optimizer ended unexpectedly") from None
-            if slot[1] > 0:  # a cancelled wait's answer
-                slot[1] -= 1
-                continue
-            if not ok:
-                raise value
-            return value
-
-    def evaluate(self, points: list, dt: float, cancelled: threading.Event) -> list:
-        """The candidates at ``points`` [parameter vectors] sampled at ``dt`` [s], in order."""
-        slots = self._take(cancelled)
-        k = min(len(slots), len(points))
-        self._give_back(slots[k:])
-        slots = slots[:k]
-        bounds = np.linspace(0, len(points), k + 1).round().astype(int)
-        sent = []
-        try:
-            for slot, a, b in zip(slots, bounds[:-1], bounds[1:]):
-                slot[0].send((points[a:b], dt))
-                slot[1] += 1
-                sent.append(slot)
-            out = []
-            for slot in sent:
-                slot[1] -= 1  # this answer is ours: read it
-                try:
-                    out += self._receive(slot, cancelled)
-                except SolveCancelled:
-                    slot[1] += 1
-                    raise
-            return out
-        except (BrokenPipeError, ConnectionResetError):  # a send to a worker that has ended
-            for slot in slots:
-                if slot[0].closed or not self._procs[self._conns.index(slot[0])].is_alive():
-                    slot[2] = False
-            raise RuntimeError("a worker process of the optimizer ended unexpectedly") from None
-        finally:
-            self._give_back(slots)
-
-    def close(self) -> None:
-        for conn in self._conns:
-            try:
-                conn.send(None)
-            except (OSError, ValueError):
-                pass
-        for proc in self._procs:
-            proc.join(timeout=0.5)
-            if proc.is_alive():
-                proc.terminate()
-                proc.join()
-        for conn in self._conns:
-            conn.close()
+def _evaluate_item(prob: "MotionProblem", item) -> Candidate:
+    """A worker's evaluation of one candidate: ``item`` is (parameters, dt)."""
+    p, dt = item
+    return prob._evaluate(p, dt)
 
 
 @contextmanager
 def _candidate_pool(prob: "MotionProblem", workers: int):
-    """Forked worker processes that evaluate the problem's candidates (:meth:`MotionProblem.candidates`)
-    while this one drives the solver; none for ``workers`` ≤ 1 or without fork.  Deterministic: a
-    candidate is a function of its parameters alone."""
-    import multiprocessing as mp
-
-    global _WORKER_PROBLEM
-    if workers <= 1:
+    """Worker processes (:class:`viaopt.parallel.WorkerPool`, each with a copy of the problem) that
+    evaluate the problem's candidates (:meth:`MotionProblem.candidates`) while this one drives the
+    solver; none for ``workers`` ≤ 1 or without fork (the problem is inherited, not pickled).
+    Deterministic: a candidate is a function of its parameters alone."""
+    if workers <= 1 or not FORK:
         yield None
         return
-    try:
-        ctx = mp.get_context("fork")
-    except ValueError:  # no fork on this platform: evaluate here
-        yield None
-        return
-    _WORKER_PROBLEM = prob
-    pool = None
-    try:
-        pool = _Workers(ctx, workers)
+    with WorkerPool(workers, prob, _evaluate_item) as pool:
         prob._pool = pool
-        yield pool
-    finally:
-        prob._pool = None
-        if pool is not None:
-            pool.close()
-        _WORKER_PROBLEM = None
+        try:
+            yield pool
+        finally:
+            prob._pool = None
 
 
 def _slsqp(problem: MotionProblem, p0: np.ndarray, maxiter: int):
