@@ -33,6 +33,24 @@ class Sync(StrEnum):
     TIME = "time"
 
 
+class BlendRule(StrEnum):
+    """What a C_PTP blend does when the superposed profiles would break a limit (see
+    :class:`viaopt.planning.controller.ControllerOptions`)."""
+
+    DELAY = "delay"
+    REPLAN = "replan"
+    NONE = "none"
+    KINEMATIC = "kinematic"
+
+
+class Adaptation(StrEnum):
+    """The controller's dynamic acceleration adaptation: per segment against the torque limits, or none
+    (machine data only, ``--planner kinematic``)."""
+
+    SEGMENT = "segment"
+    NONE = "none"
+
+
 class Objective(StrEnum):
     """What a via-point optimization minimizes (paper §3.3, Table 2, §5.2)."""
 

@@ -50,7 +50,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import PlanningError
-from ..modes import Sync
+from ..modes import Adaptation, BlendRule, Sync, parse_enum
 from ..robot import dynamics as dyn
 from ..robot.model import Robot
 from .. import _native
@@ -133,8 +133,8 @@ class ControllerOptions:
         from machine data alone).
     """
 
-    policy: str = "segment"
-    sync: str | None = None
+    policy: Adaptation = Adaptation.SEGMENT
+    sync: Sync | None = None
     torque_target: float = 0.995
     samples_per_phase: int = 12
     samples_per_long_phase: int = 40
@@ -143,10 +143,7 @@ class ControllerOptions:
     blend_margin: float = 1.0
     blend_acceleration_limit: bool | None = None
     temperature_C: float | None = None
-    blend_rule: str | None = None
-
-
-_BLEND_RULES = ("delay", "replan", "none", "kinematic")
+    blend_rule: BlendRule | None = None
 
 
 @dataclass(frozen=True)
@@ -185,13 +182,12 @@ class ControllerPlanner:
     _kinematics_first = True
 
     def __init__(self, options: ControllerOptions | None = None, **kw):
-        self.options = replace(options or ControllerOptions(), **kw)
-        if self.options.policy not in ("segment", "none"):
-            raise ValueError(f"unknown adaptation policy {self.options.policy!r} (segment, none)")
-        if self.options.sync not in (None, "phase", "time"):
-            raise ValueError(f"unknown synchronization {self.options.sync!r} (phase, time)")
-        if self.options.blend_rule not in (None,) + _BLEND_RULES:
-            raise ValueError(f"unknown blend rule {self.options.blend_rule!r} ({', '.join(_BLEND_RULES)})")
+        opts = replace(options or ControllerOptions(), **kw)
+        # the modes as enums (a caller may give their texts: "time", "replan"); ValueError names the choices
+        self.options = replace(
+            opts, policy=parse_enum(Adaptation, opts.policy, "adaptation policy"),
+            sync=None if opts.sync is None else parse_enum(Sync, opts.sync, "synchronization"),
+            blend_rule=None if opts.blend_rule is None else parse_enum(BlendRule, opts.blend_rule, "blend rule"))
 
     # ------------------------------------------------------------------ single segment
     def _torque_ratio(self, robot: Robot, seg_dq: np.ndarray, coeffs, prof, q_a=None):
@@ -278,7 +274,7 @@ class ControllerPlanner:
         fast = _LineRatio(robot, dq, coeffs, V, A, J, self.options.samples_per_phase,
                           self.options.samples_per_long_phase, self.options.temperature_C)
         r1, ax1 = fast.acc(1.0)
-        if self.options.policy == "none":
+        if self.options.policy is Adaptation.NONE:
             return _SegPlan(q_a, dq, base, coeffs, leading + 1, kin_limit, "none", kin_axis + 1, 1.0, 1.0, r1)
 
         target = self.options.torque_target
@@ -309,7 +305,7 @@ class ControllerPlanner:
         kin_limit = "velocity" if lp.durations[3] > 1e-12 else "acceleration" if lp.durations[1] > 1e-12 else "jerk"
         target = self.options.torque_target
         r1, ax1 = self._torque_ratio(robot, dq, None, base, q_a)
-        if self.options.policy == "none" or r1 <= target:
+        if self.options.policy is Adaptation.NONE or r1 <= target:
             return _SegPlan(q_a, dq, base, None, lead + 1, kin_limit, "none", lead + 1, 1.0, 1.0, r1)
 
         memo: dict = {}
@@ -343,7 +339,8 @@ class ControllerPlanner:
         q0 = q_start + sum((sg.dq for sg in segs if sg.t_end <= t_b), np.zeros_like(q_start))
         moving = [sg for sg in segs if sg.t_end > t_b]
         opts = self.options
-        torque = opts.policy != "none" and (opts.blend_rule or robot.blend_rule) != "kinematic"
+        rule = opts.blend_rule or robot.blend_rule
+        torque = opts.policy is not Adaptation.NONE and rule is not BlendRule.KINEMATIC
         acc_limit = opts.blend_acceleration_limit
         acc_limit = acc_limit if acc_limit is not None else robot.blend_acceleration_limit
 
@@ -352,10 +349,9 @@ class ControllerPlanner:
                                opts.blend_margin, opts.torque_target if torque else None, opts.temperature_C,
                                (window_end - t_b) / opts.blend_samples)
 
-        rule = opts.blend_rule or robot.blend_rule
-        if rule == "none":
+        if rule is BlendRule.NONE:
             return t_b, None
-        if rule == "replan":
+        if rule is BlendRule.REPLAN:
             def viol_lam(lams):
                 out = []
                 for lam in np.atleast_1d(lams):

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import RobotFileError
+from ..modes import BlendRule, Sync, parse_enum
 
 DATA_DIR = Path(__file__).parent / "data"
 BUILTIN = {"kr210": "kr210.toml", "kr210t": "kr210t.toml", "kr210c": "kr210c.toml", "kr16": "kr16.toml"}
@@ -274,8 +275,8 @@ class Robot:
     tcp_frame_id: int
     source: str
     provenance: dict = field(default_factory=dict, repr=False)
-    sync: str = "phase"  # the controller's PTP axis synchronization: "phase" or "time" ([controller] sync)
-    blend_rule: str = "delay"  # the controller's C_PTP blend rule ([controller] blend_rule, see ControllerOptions)
+    sync: Sync = Sync.PHASE  # the controller's PTP axis synchronization ([controller] sync)
+    blend_rule: BlendRule = BlendRule.DELAY  # the controller's C_PTP blend rule ([controller] blend_rule)
     blend_acceleration_limit: bool = True  # [controller] blend_acceleration_limit
     description: str = ""  # [robot] description: what the drive data were fitted to
 
@@ -571,6 +572,16 @@ def _bool(r: _Reader, key: str, default: bool = False) -> bool:
     if not isinstance(v, bool):
         raise r.fail(key, f"expected true or false, got {v!r}")
     return v
+
+
+def _mode(r: _Reader, key: str, enum_type, default):
+    """A mode of the ``[controller]`` table as its enum (``default`` when absent), or the file's error
+    naming the key and the choices."""
+    text = r.str(key, default.value)
+    try:
+        return parse_enum(enum_type, text, key)
+    except ValueError:
+        raise r.fail(key, f"= {text!r}: expected {', '.join(m.value for m in enum_type)}") from None
 
 
 def builtin_names() -> list[str]:
@@ -1012,14 +1023,10 @@ def robot_from_dict(doc: dict, path: Path, *, payload_kg: float | None = None, t
                                 float(cb.length(np.array(0.0))[0]))
 
     ctl = root.sub("controller", required=False)
-    sync, blend_rule, blend_acc = "phase", "delay", True
+    sync, blend_rule, blend_acc = Sync.PHASE, BlendRule.DELAY, True
     if ctl is not None:
-        sync = ctl.str("sync", "phase")
-        if sync not in ("phase", "time"):
-            raise ctl.fail("sync", f"= {sync!r}: expected \"phase\" or \"time\"")
-        blend_rule = ctl.str("blend_rule", "delay")
-        if blend_rule not in ("delay", "replan", "none", "kinematic"):
-            raise ctl.fail("blend_rule", f"= {blend_rule!r}: expected delay, replan, none or kinematic")
+        sync = _mode(ctl, "sync", Sync, Sync.PHASE)
+        blend_rule = _mode(ctl, "blend_rule", BlendRule, BlendRule.DELAY)
         blend_acc = _bool(ctl, "blend_acceleration_limit", True)
     _merge_payload(model, tcp, payload)
     return Robot(name=name, model=model, axes=tuple(axes), payload=payload, energy=energy,
