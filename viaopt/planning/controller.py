@@ -87,10 +87,10 @@ class ControllerOptions:
 
     Attributes
     ----------
-    policy : str
+    policy : Adaptation (or its text)
         ``segment`` (default): one acceleration or time scale per motion segment, set by the
         segment's worst torque point.  ``none``: kinematic limits only, no torque adaptation.
-    sync : str or None
+    sync : Sync (or its text) or None
         ``phase``: all axes follow one profile, a straight line in joint space.
         ``time``: every axis keeps its own acceleration and jerk, the others are slowed in velocity to
         end with the leading axis (not a straight line; torques from RNEA at every check sample).
@@ -119,7 +119,7 @@ class ControllerOptions:
         default True).
     temperature_C : float or None
         Motor temperature for temperature-dependent friction [°C].
-    blend_rule : str or None
+    blend_rule : BlendRule (or its text) or None
         None (default): the robot's setting (drive file ``[controller] blend_rule``, default
         ``delay``).  What a C_PTP blend does when the superposed profiles would break a limit.  ``delay``
         (default): its start is postponed (continuous root) until it holds for that start and
