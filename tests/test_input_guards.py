@@ -199,3 +199,13 @@ def test_comparison_a_hold_sampled_by_its_two_ends_gives_the_energy_of_dt_sampli
     assert e_coarse.energy_J == pytest.approx(e_fine.energy_J, rel=1e-12)
     assert e_coarse.energy.E_resistor_J == pytest.approx(e_fine.energy.E_resistor_J, rel=1e-12, abs=1e-9)
     assert e_coarse.energy.E_by_phase_J == pytest.approx(e_fine.energy.E_by_phase_J, rel=1e-12, abs=1e-9)
+
+
+def test_regression_phase_sync_profile_error_names_the_axis_whose_limit_underflows(kr210):
+    from viaopt.errors import PlanningError
+    from viaopt.planning import ControllerPlanner
+
+    a, b = np.radians([0, -90, 90, 0, 0, 0]), np.radians([40, -70, 80, 10, 20, 0])
+    acc = [100.0, 100.0, 1e-300, 100.0, 100.0, 100.0]
+    with pytest.raises(PlanningError, match=r"axis A3: motion profile acceleration limit"):
+        ControllerPlanner().plan(kr210, a, [motion(b, acc=acc)])

@@ -54,7 +54,7 @@ from ..modes import Adaptation, BlendRule, Sync, parse_enum
 from ..robot import dynamics as dyn
 from ..robot.model import Robot
 from .. import _native
-from .profiles import Profile, TimeSyncProfile, double_s, double_s_phases, time_synchronized
+from .profiles import LIMIT_RANGE, Profile, TimeSyncProfile, double_s, double_s_phases, time_synchronized
 from .trajectory import (
     MAX_MOTION_S,
     Hold,
@@ -267,7 +267,9 @@ class ControllerPlanner:
         iv, ia, ij = int(rv.argmin()), int(ra.argmin()), int(rj.argmin())
         if (self.options.sync or robot.sync) == Sync.TIME:
             return self._plan_time_sync(robot, q_a, dq, rv, ra, rj, mov)
-        base = double_s(1.0, V, A, J)
+        # an error names the axis whose limit is out of range (the leading axis where none is)
+        named = next((k for x, k in ((V, iv), (A, ia), (J, ij)) if not LIMIT_RANGE[0] <= x <= LIMIT_RANGE[1]), iv)
+        base = double_s(1.0, V, A, J, f"A{named + 1}")
         leading = iv if base.durations[3] > 0 else ia
         kin_limit, kin_axis = _kinematic_limit(base, iv, ia, ij)
         coeffs = self._line_coefficients(robot, np.asarray(q_a, float), dq)
