@@ -196,3 +196,22 @@ def test_power_trace_column_pulls_the_fit_towards_the_recorded_power(tmp_path, k
     b = calibrate(with_trace, kr210, opts).parameters[0].value
     assert a == pytest.approx(kr210.energy.P_l_DC_W, rel=0.01)
     assert b > 1.1 * kr210.energy.P_l_DC_W
+
+
+def test_calibration_options_validate_names_the_field_or_the_flag():
+    from viaopt.app.calibrate import OPTION_FLAGS
+
+    assert CalibrationOptions().validate() == CalibrationOptions()
+    for kw, text in [(dict(max_nfev=0), "max_nfev = 0: must be in [1, 10000]"),
+                     (dict(workers=0), "workers = 0: must be a whole number"),
+                     (dict(planner={"sync": "both"}), "planner: "),
+                     (dict(planner={"colour": 1}), "planner: "),
+                     (dict(time_sigma=0.0), "time_sigma = 0.0: must be a finite number > 0"),
+                     (dict(dt=float("nan")), "dt = nan")]:
+        with pytest.raises(InputError) as e:
+            CalibrationOptions(**kw).validate()
+        assert text in str(e.value), (kw, str(e.value))
+    with pytest.raises(InputError, match=r"^--max-nfev = 0: must be in \[1, 10000\]"):
+        CalibrationOptions(max_nfev=0).validate(OPTION_FLAGS)
+    with pytest.raises(InputError, match=r"^--sync/--blend-rule: "):
+        CalibrationOptions(planner={"sync": "both"}).validate(OPTION_FLAGS)

@@ -82,3 +82,41 @@ def test_finite_difference_time_and_energy_continuous(kr210, paper, name):
             central = (y[3] - y[1]) / 2e-3
             wide = (y[4] - y[0]) / 4e-3
             assert abs(central - wide) <= 0.05 * abs(wide) + 1e-6 * abs(y[2]), (name, y)
+
+
+# ----------------------------------------------------------------------------- viaopt.numeric
+
+def test_forward_jacobian_of_a_linear_map_is_its_matrix_and_steps_inwards_at_the_upper_bound():
+    from viaopt.numeric import forward_jacobian, forward_steps
+
+    A = np.array([[1.0, -2.0, 0.5], [3.0, 0.0, -1.0]])
+    x = np.array([0.25, 1.0, -0.5])
+    upper = np.array([1.0, 1.0, 1.0])
+    seen = []
+
+    def f_many(points):
+        seen.append([p.copy() for p in points])
+        return [A @ p for p in points]
+
+    J = forward_jacobian(f_many, x, 1e-3, upper)
+    np.testing.assert_allclose(J, A, rtol=1e-9, atol=1e-12)
+    assert len(seen) == 1 and len(seen[0]) == 4  # x and its three stepped points, in one batch
+    np.testing.assert_array_equal(forward_steps(x, 1e-3, upper), [1e-3, -1e-3, 1e-3])
+    assert seen[0][2][1] == 1.0 - 1e-3 and seen[0][2][0] == x[0]  # at its bound, A2 steps backwards only
+    # f(x) given: only the stepped points are evaluated
+    seen.clear()
+    np.testing.assert_allclose(forward_jacobian(f_many, x, 1e-3, upper, f0=A @ x), A, rtol=1e-9, atol=1e-12)
+    assert len(seen[0]) == 3
+
+
+def test_forward_jacobian_of_a_scalar_is_a_gradient_with_the_forward_difference_error():
+    from viaopt.numeric import forward_jacobian
+
+    def f_many(points):
+        return [float(p[0] ** 2 + np.sin(p[1])) for p in points]
+
+    x, h = np.array([0.3, 0.2]), 1e-4
+    g = forward_jacobian(f_many, x, np.array([h, h]), np.inf)
+    assert g.shape == (2,)
+    # forward difference: f'(x) + f''(x) h / 2 + O(h²)
+    np.testing.assert_allclose(g, [2 * x[0] + h, np.cos(x[1]) - np.sin(x[1]) * h / 2], rtol=0, atol=1e-8)

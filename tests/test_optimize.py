@@ -302,3 +302,55 @@ def test_the_optimizer_lends_its_problem_to_the_pool_only_while_it_solves(kr210,
         p = prob.starts()[0]
         assert pool.map([(p, 0.01)])[0].travel_time_s == prob._evaluate(p, 0.01).travel_time_s
     assert prob._pool is None
+
+
+def _blas_threads(state, item):
+    from viaopt._threads import blas_thread_counts
+
+    return blas_thread_counts()
+
+
+def test_every_worker_process_runs_its_linear_algebra_on_one_blas_thread():
+    from threadpoolctl import threadpool_limits
+
+    from viaopt.parallel import WorkerPool
+
+    with threadpool_limits(2, user_api="blas"):  # even when the parent's count was raised when they start
+        with WorkerPool(2, None, _blas_threads) as pool:
+            counts = pool.map(list(range(4)))
+    assert counts and all(c and set(c) == {1} for c in counts), counts
+
+
+def test_optimize_options_validate_names_the_field_or_the_callers_name_for_it(kr210, paper):
+    from viaopt.optimize.core import OptionError
+
+    assert OptimizeOptions().validate(kr210.dof) == OptimizeOptions()
+    cases = [(dict(n_vias=6), "n_vias", "n_vias = 6: must be in [1, 5]"),
+             (dict(starts=0), "starts", "starts = 0: must be in [1, 64]"),
+             (dict(workers=0), "workers", "workers = 0: must be in [1, 256]"),
+             (dict(objective="speed"), "objective", "objective: "),
+             (dict(tube_m=float("inf")), "tube_m", "tube_m = inf m: must be a finite length > 0"),
+             (dict(floor_z_m=float("nan")), "floor_z_m", "floor_z_m = nan m: must be a finite height within ±100 m"),
+             (dict(max_detour_rad=-0.1), "max_detour_rad", "must be in [0, 1440] deg"),
+             (dict(inertia_axis="A7"), "inertia_axis", "inertia_axis 'A7': expected x, y, z, rx, ry, rz or A1..A6")]
+    for kw, field_name, text in cases:
+        with pytest.raises(OptionError) as e:
+            OptimizeOptions(**kw).validate(kr210.dof)
+        assert e.value.field == field_name and text in str(e.value), (kw, str(e.value))
+    with pytest.raises(OptionError, match=r"^--floor = nan m: must be"):
+        OptimizeOptions(floor_z_m=float("nan")).validate(names={"floor_z_m": "--floor"})
+    OptimizeOptions(inertia_axis="A7").validate()  # no robot: the axis is not checked
+    # the library entry point checks them before any evaluation
+    traj, _ = paper
+    qa, qb = traj["T1"]
+
+    class Counting:
+        calls = 0
+
+        def plan(self, robot, start, motions):
+            Counting.calls += 1
+            raise AssertionError("planned")
+
+    with pytest.raises(OptionError, match="n_vias"):
+        optimize_motion(kr210, qa, motion(qb), OptimizeOptions(n_vias=0), planner=Counting())
+    assert Counting.calls == 0

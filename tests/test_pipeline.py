@@ -317,3 +317,38 @@ def test_regression_a_motion_with_its_own_with_list_is_not_given_overrides(kr210
     assert not res.improved and res.motions[0].result is None and "WITH list" in res.motions[0].message
     t = optimize_program(prog, kr210, OptimizeOptions(objective="time", **FAST), planner_from_name("controller"))
     assert t.motions[0].result is not None  # time writes no overrides: optimized as usual
+
+
+# ----------------------------------------------------------------------------- plan, then evaluate
+
+def test_evaluate_optimize_and_calibrate_share_one_plan_and_evaluate(kr210, tmp_path):
+    """viaopt.pipeline.plan_and_evaluate is the one plan-then-evaluate step: a program's chain
+    (evaluate), the optimizer's initial motion and a calibration row give its figures bit for bit."""
+    from viaopt.calibrate import ParameterSet
+    from viaopt.calibrate.fit import _predict_rows
+    from viaopt.calibrate.measurements import Measurement
+    from viaopt.optimize import MotionProblem
+    from viaopt.pipeline import DEFAULT_PLANNER, default_planner, plan_and_evaluate
+
+    pl = default_planner()
+    assert pl.name == DEFAULT_PLANNER == planner_from_name(DEFAULT_PLANNER).name
+    prog = load_program(program(tmp_path, T1_LINES), kr210)
+    chain = prog.chains[0]
+    motions = [m.motion for m in chain.motions]
+    plan, ev = plan_and_evaluate(kr210, pl, chain.start, motions, 0.004)
+    whole = evaluate_program(prog, kr210, pl, 0.004)
+    assert (whole.travel_time_s, whole.energy_J) == (ev.travel_time_s, ev.energy_J)
+    np.testing.assert_array_equal(whole.evaluations[0].energy.p_grid, ev.energy.p_grid)
+    last = motions[-1]
+    q_a = chain.motions[-1].start
+    t, e, _, _ = MotionProblem(kr210, q_a, last, OptimizeOptions(objective="time")).evaluate_motions([last], 0.004)
+    p1, e1 = plan_and_evaluate(kr210, pl, q_a, [last], 0.004)
+    assert (t, e) == (p1.duration, e1.energy_J)
+    import tomllib
+
+    doc = tomllib.loads(Path(kr210.source).read_text(encoding="utf-8"))
+    row = Measurement(program=Path("p.src"), travel_time_s=1.0, energy_J=1.0, group="g", where="t:1", start=chain.start,
+                      motions=tuple(motions))
+    (tr, er, pk, _, err), = _predict_rows(ParameterSet(doc, ["P_l_DC"]), Path(kr210.source), [row], {}, 0.004,
+                                          np.zeros(1))
+    assert err is None and (tr, er, pk) == (plan.duration, ev.energy_J, float(ev.energy.p_grid.max()))

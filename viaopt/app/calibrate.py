@@ -5,7 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable
 
-from ..errors import InputError
+#: the command line's flag of each :class:`~viaopt.calibrate.CalibrationOptions` field it sets (the
+#: messages of :meth:`~viaopt.calibrate.CalibrationOptions.validate` name these)
+OPTION_FLAGS = {"planner": "--sync/--blend-rule", "max_nfev": "--max-nfev", "workers": "--workers",
+                "parameters": "--params", "cv": "--cv"}
 
 
 def run_calibrate(measurements: Path, robot, write: Path, *, cv: str | None = None, params: str | None = None,
@@ -23,17 +26,11 @@ def run_calibrate(measurements: Path, robot, write: Path, *, cv: str | None = No
     sync, blend_rule : controller structure of the fit (default the robot's)
     """
     from ..calibrate import DEFAULT_PARAMETERS, CalibrationOptions, calibrate, write_robot_file
-    from ..planning.controller import ControllerPlanner
 
     planner = {**({"blend_rule": blend_rule} if blend_rule else {}), **({"sync": sync} if sync else {})}
-    try:
-        ControllerPlanner(**planner)
-    except ValueError as e:
-        raise InputError(f"--sync/--blend-rule: {e}") from None
-    if not 1 <= max_nfev <= 10000:
-        raise InputError(f"--max-nfev = {max_nfev}: must be in [1, 10000]")
     names = [x.strip() for x in params.split(",") if x.strip()] if params else list(DEFAULT_PARAMETERS)
-    opts = CalibrationOptions(parameters=names, planner=planner, cv=cv, max_nfev=max_nfev, workers=workers)
+    opts = CalibrationOptions(parameters=names, planner=planner, cv=cv, max_nfev=max_nfev,
+                              workers=workers).validate(names=OPTION_FLAGS)
     res = calibrate(measurements, robot, opts, progress=progress)
     write_robot_file(robot.source, res, write, measurements, opts)
     return {"parameters": [{"name": p.name, "value": p.value, "start": p.start, "lower": p.lower, "upper": p.upper,

@@ -25,6 +25,7 @@ from ..errors import InputError, PlanningError
 from ..krl import ViaInsertion, read_program, render_bytes
 from ..modes import Objective
 from ..optimize import OptimizeOptions, OptimizeResult, optimize_motion
+from ..optimize.core import check_range  # noqa: F401  (the CLI's --dt check)
 from ..optimize.objectives import objective_spec, within_time
 from .evaluate import DEFAULT_DT, ProgramEvaluation, evaluate_program
 from .program import LoadedProgram, ProgramMotion, from_program
@@ -447,47 +448,25 @@ def check_targets(program, out, in_place: bool, others=()) -> None:
         raise InputError(f"{program}: read-only (or its folder is): --in-place would replace it; use --out")
 
 
-#: allowed numbers of via-points per motion
-VIAS_RANGE = (1, 5)
-#: the largest |--floor| [m] (a floor farther from the base than any robot reaches is a typing error)
-MAX_FLOOR_M = 100.0
-#: the largest --max-detour [deg] (an axis' whole range, twice)
-MAX_DETOUR_DEG = 1440.0
-
-
-def check_range(name: str, value, lo, hi, unit: str = "") -> None:
-    """InputError ``name = value: must be in [lo, hi]`` unless lo ≤ value ≤ hi (None passes)."""
-    if value is not None and not (lo <= value <= hi):
-        raise InputError(f"{name} = {value}{unit}: must be in [{lo}, {hi}]{unit}")
+#: the command line's flag of each :class:`OptimizeOptions` field it sets (the messages of
+#: :meth:`OptimizeOptions.validate` name these)
+OPTION_FLAGS = {"objective": "--objective", "n_vias": "--vias", "starts": "--starts", "workers": "--workers",
+                "tube_m": "--tube", "inertia_axis": "--inertia-axis", "boxes": "--box", "floor_z_m": "--floor",
+                "max_detour_rad": "--max-detour"}
 
 
 def build_options(objective, vias: int = 1, starts: int = 3, workers: int = 1, global_search: bool = False,
                   seed: int = 0, *, robot=None, tube_m: float = 0.3, inertia_axis: str | None = None, boxes=(),
                   floor_z_m: float | None = None, max_detour_deg: float | None = None) -> OptimizeOptions:
-    """Validated :class:`OptimizeOptions` from command-line values (InputError naming the option).
+    """:class:`OptimizeOptions` from command-line values, validated (:meth:`OptimizeOptions.validate`:
+    InputError naming the flag, :data:`OPTION_FLAGS`).
 
     ``boxes`` as ``xmin,ymin,zmin,xmax,ymax,zmax`` texts [m]; ``max_detour_deg`` [deg]; ``inertia_axis``
     is checked against ``robot``'s axes when given."""
     from ..optimize import Box
-    from ..optimize.core import inertia_axis_index
 
-    try:
-        objective_spec(objective)
-    except ValueError as e:
-        raise InputError(f"--objective: {e}") from None
-    check_range("--vias", vias, *VIAS_RANGE)
-    check_range("--starts", starts, 1, 64)
-    check_range("--workers", workers, 1, 256)
-    if not (math.isfinite(tube_m) and tube_m > 0):
-        raise InputError(f"--tube = {tube_m} m: must be a finite length > 0")
-    if floor_z_m is not None and not (math.isfinite(floor_z_m) and abs(floor_z_m) <= MAX_FLOOR_M):
-        raise InputError(f"--floor = {floor_z_m} m: must be a finite height within ±{MAX_FLOOR_M:g} m of the "
-                         "robot's base")
-    if max_detour_deg is not None and not (math.isfinite(max_detour_deg) and 0.0 <= max_detour_deg <= MAX_DETOUR_DEG):
-        raise InputError(f"--max-detour = {max_detour_deg} deg: must be in [0, {MAX_DETOUR_DEG:g}] deg")
-    if robot is not None:
-        inertia_axis_index(inertia_axis, robot.dof)
-    return OptimizeOptions(objective=objective, n_vias=vias, starts=starts, workers=workers,
+    opts = OptimizeOptions(objective=objective, n_vias=vias, starts=starts, workers=workers,
                            global_search=global_search, seed=seed, tube_m=tube_m, inertia_axis=inertia_axis,
                            boxes=tuple(Box.parse(b) for b in boxes), floor_z_m=floor_z_m,
                            max_detour_rad=None if max_detour_deg is None else math.radians(max_detour_deg))
+    return opts.validate(robot.dof if robot is not None else None, names=OPTION_FLAGS)

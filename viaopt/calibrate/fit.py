@@ -37,6 +37,10 @@ from .measurements import Measurement, read_measurements
 from .parameters import DEFAULT_PARAMETERS, ParameterSet
 
 
+#: the largest iteration budget of one least-squares solve
+MAX_NFEV = 10000
+
+
 @dataclass(frozen=True)
 class CalibrationOptions:
     """Settings of :func:`calibrate`.
@@ -89,6 +93,30 @@ class CalibrationOptions:
     identifiable_ratio: float = 0.5
     peak_power_limit_W: float | None = None
     peak_power_sigma: float = 0.05
+
+    def validate(self, names: dict[str, str] | None = None) -> CalibrationOptions:
+        """These options, checked: an InputError naming the first field out of its range (as ``names``
+        calls it: ``{"max_nfev": "--max-nfev", …}`` for the command line), else ``self``.  The parameter
+        names and bounds are checked against the start file by :class:`ParameterSet`."""
+        from ..planning.controller import ControllerPlanner
+
+        def name(f: str) -> str:
+            return (names or {}).get(f, f)
+
+        try:
+            ControllerPlanner(**self.planner)
+        except (TypeError, ValueError) as e:
+            raise InputError(f"{name('planner')}: {e}") from None
+        if not (isinstance(self.max_nfev, int) and 1 <= self.max_nfev <= MAX_NFEV):
+            raise InputError(f"{name('max_nfev')} = {self.max_nfev}: must be in [1, {MAX_NFEV}]")
+        if not (isinstance(self.workers, int) and self.workers >= 1):
+            raise InputError(f"{name('workers')} = {self.workers}: must be a whole number ≥ 1")
+        for f in ("time_sigma", "energy_sigma", "trace_sigma", "prior_sigma", "peak_power_sigma", "dt", "diff_step",
+                  "identifiable_ratio"):
+            v = getattr(self, f)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InputError(f"{name(f)} = {v}: must be a finite number > 0")
+        return self
 
 
 @dataclass(frozen=True)
@@ -296,6 +324,7 @@ def calibrate(measurements_path: str | Path | Sequence[Measurement], robot, opti
     robot : Robot
         The start robot; its drive file (``robot.source``) is the start and the prior centre.
     options : CalibrationOptions, optional
+        Checked first (:meth:`CalibrationOptions.validate`).
     progress : callable(str), optional
         Called after every Jacobian (one line of text).
     robot_doc : dict, optional
@@ -312,7 +341,7 @@ def calibrate(measurements_path: str | Path | Sequence[Measurement], robot, opti
     """
     import tomllib
 
-    opts = options or CalibrationOptions()
+    opts = (options or CalibrationOptions()).validate()
     rows = list(measurements_path) if not isinstance(measurements_path, (str, Path)) else \
         read_measurements(measurements_path, robot, group_column=opts.cv or "group")
     if not rows:
@@ -320,12 +349,6 @@ def calibrate(measurements_path: str | Path | Sequence[Measurement], robot, opti
     path = Path(robot.source)
     doc = robot_doc if robot_doc is not None else tomllib.loads(path.read_text(encoding="utf-8"))
     pset = ParameterSet(doc, list(opts.parameters), opts.bounds)
-    from ..planning.controller import ControllerOptions
-
-    try:
-        ControllerOptions(**opts.planner)
-    except TypeError as e:
-        raise InputError(f"planner options: {e}") from None
     pool = None
     if opts.workers > 1:
         pool = WorkerPool(opts.workers, {"pset": ParameterSet(doc, list(opts.parameters), opts.bounds),

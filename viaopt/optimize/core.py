@@ -67,10 +67,10 @@ SolveCancelled = Cancelled
 _AXIS_NAMES = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
 
 
-def inertia_axis_index(axis: str | None, n_axes: int) -> tuple[str, int] | None:
+def inertia_axis_index(axis: str | None, n_axes: int, name: str = "inertia_axis") -> tuple[str, int] | None:
     """``("cartesian", 0..5)`` for x, y, z, rx, ry, rz, ``("joint", i)`` for A1..An, None for None.
 
-    Raises InputError naming the value and the choices otherwise."""
+    Raises InputError naming the option (``name``), the value and the choices otherwise."""
     if axis is None:
         return None
     ax = axis.strip().lower()
@@ -80,7 +80,7 @@ def inertia_axis_index(axis: str | None, n_axes: int) -> tuple[str, int] | None:
             return "joint", i
     elif ax in _AXIS_NAMES:
         return "cartesian", _AXIS_NAMES[ax]
-    raise InputError(f"--inertia-axis {axis!r}: expected x, y, z, rx, ry, rz or A1..A{n_axes}")
+    raise InputError(f"{name} {axis!r}: expected x, y, z, rx, ry, rz or A1..A{n_axes}")
 
 
 @dataclass(frozen=True)
@@ -109,6 +109,33 @@ class Box:
         outside = np.linalg.norm(np.maximum(d, 0.0), axis=1)
         inside = np.minimum(d.max(axis=1), 0.0)
         return outside + inside
+
+
+#: allowed numbers of via-points per motion
+VIAS_RANGE = (1, 5)
+#: allowed numbers of local starts
+STARTS_RANGE = (1, 64)
+#: allowed numbers of worker processes
+WORKERS_RANGE = (1, 256)
+#: the largest |floor_z_m| [m] (a floor farther from the base than any robot reaches is a typing error)
+MAX_FLOOR_M = 100.0
+#: the largest max_detour [deg] (an axis' whole range, twice)
+MAX_DETOUR_DEG = 1440.0
+
+
+class OptionError(InputError):
+    """A field of an option record outside its range; ``field`` names it (the message names it as the
+    caller's ``names`` map does: a flag of the command line, say)."""
+
+    def __init__(self, field_name: str, message: str):
+        super().__init__(message)
+        self.field = field_name
+
+
+def check_range(name: str, value, lo, hi, unit: str = "", field_name: str | None = None) -> None:
+    """OptionError ``name = value: must be in [lo, hi]`` unless lo ≤ value ≤ hi (None passes)."""
+    if value is not None and not (lo <= value <= hi):
+        raise OptionError(field_name or name, f"{name} = {value}{unit}: must be in [{lo}, {hi}]{unit}")
 
 
 @dataclass(frozen=True)
@@ -200,6 +227,47 @@ class OptimizeOptions:
     robust_tolerance: float = 1e-3
     final_checks: int = 20
     tidy_tolerance: float = 5e-4
+
+    def validate(self, n_axes: int | None = None, names: dict[str, str] | None = None) -> OptimizeOptions:
+        """These options, checked: :class:`OptionError` (an InputError) naming the first field out of its
+        range, else ``self``.
+
+        Parameters
+        ----------
+        n_axes : int, optional
+            The robot's number of axes, against which ``inertia_axis`` is checked (unchecked without).
+        names : dict, optional
+            What to call each field in a message (``{"n_vias": "--vias", …}`` for the command line);
+            a field not in it is called by its own name.
+        """
+        def name(f: str) -> str:
+            return (names or {}).get(f, f)
+
+        try:
+            objective_spec(self.objective)
+        except ValueError as e:
+            raise OptionError("objective", f"{name('objective')}: {e}") from None
+        check_range(name("n_vias"), self.n_vias, *VIAS_RANGE, field_name="n_vias")
+        check_range(name("starts"), self.starts, *STARTS_RANGE, field_name="starts")
+        check_range(name("workers"), self.workers, *WORKERS_RANGE, field_name="workers")
+        if not (math.isfinite(self.tube_m) and self.tube_m > 0):
+            raise OptionError("tube_m", f"{name('tube_m')} = {self.tube_m} m: must be a finite length > 0")
+        z = self.floor_z_m
+        if z is not None and not (math.isfinite(z) and abs(z) <= MAX_FLOOR_M):
+            raise OptionError("floor_z_m", f"{name('floor_z_m')} = {z} m: must be a finite height within "
+                                           f"±{MAX_FLOOR_M:g} m of the robot's base")
+        d = self.max_detour_rad
+        if d is not None and not (math.isfinite(d) and 0.0 <= d <= math.radians(MAX_DETOUR_DEG)):
+            raise OptionError("max_detour_rad", f"{name('max_detour_rad')} = {math.degrees(d):g} deg: must be in "
+                                                f"[0, {MAX_DETOUR_DEG:g}] deg")
+        if not all(isinstance(b, Box) for b in self.boxes):
+            raise OptionError("boxes", f"{name('boxes')}: expected Box records (Box.parse reads the text form)")
+        if n_axes is not None:
+            try:
+                inertia_axis_index(self.inertia_axis, n_axes, name("inertia_axis"))
+            except InputError as e:
+                raise OptionError("inertia_axis", str(e)) from None
+        return self
 
 
 @dataclass(frozen=True)
@@ -648,8 +716,9 @@ def optimize_motion(robot: Robot, q_a, original: Motion, options: OptimizeOption
     original : Motion
         The motion to improve, with its overrides, blend setting and hold.
     options : OptimizeOptions
+        Checked first (:meth:`OptimizeOptions.validate`: an InputError naming the field).
     planner : Planner
-        Any :class:`~viaopt.planning.trajectory.Planner` (default the controller emulation); its
+        Any :class:`~viaopt.planning.trajectory.Planner` (default :func:`viaopt.pipeline.default_planner`); its
         :class:`~viaopt.errors.PlanningError` marks a candidate infeasible, any other exception is
         a bug and propagates.
     progress : callable (message, done, total), optional
@@ -660,7 +729,7 @@ def optimize_motion(robot: Robot, q_a, original: Motion, options: OptimizeOption
     The solve runs with every loaded BLAS library on one thread (:func:`viaopt._threads.pin_blas_threads`,
     process wide and kept): the optimum is then the same whatever the machine's thread count."""
     pin_blas_threads()
-    opt = options or OptimizeOptions()
+    opt = (options or OptimizeOptions()).validate(robot.dof)
     if opt.n_vias > 1:
         fewer = optimize_motion(robot, q_a, original, replace(opt, n_vias=opt.n_vias - 1), planner, progress)
         more = _optimize_k(robot, q_a, original, opt, planner, progress,
