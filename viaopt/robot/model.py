@@ -901,59 +901,88 @@ def robot_from_dict(doc: dict, path: Path, *, payload_kg: float | None = None, t
     g = _vq(rr, "gravity_m_s2", 3, [0.0, 0.0, -9.81], what="gravity")
     model.gravity.linear = np.array(g)
 
+    axes = _read_axes(root, doc, model, urdf)
+    payload = _read_payload(root.sub("payload", required=False), payload_kg)
+    energy = _read_energy(root.sub("energy"), axes)
+    cb = _read_counterbalance(root.sub("counterbalance", required=False), axes)
+    ctl = root.sub("controller", required=False)
+    sync, blend_rule, blend_acc = Sync.PHASE, BlendRule.DELAY, True
+    if ctl is not None:
+        sync = _mode(ctl, "sync", Sync, Sync.PHASE)
+        blend_rule = _mode(ctl, "blend_rule", BlendRule, BlendRule.DELAY)
+        blend_acc = _bool(ctl, "blend_acceleration_limit", True)
+    _merge_payload(model, tcp, payload)
+    return Robot(name=name, model=model, axes=tuple(axes), payload=payload, energy=energy,
+                 counterbalance=cb, tcp_frame=tcp, tcp_frame_id=model.getFrameId(tcp),
+                 source=str(path), provenance=doc.get("provenance", {}), sync=sync,
+                 blend_rule=blend_rule, blend_acceleration_limit=blend_acc, description=rr.str("description", ""))
+
+
+def _read_axes(root: _Reader, doc: dict, model, urdf: Path) -> list[Axis]:
+    """The ``[[axes]]`` tables, one per URDF joint in its order."""
+    p = root.path
     axes_raw = doc.get("axes")
     if not isinstance(axes_raw, list) or not axes_raw:
         raise RobotFileError(f"{p}: axes: missing (need one [[axes]] table per axis)")
     if len(axes_raw) != model.nq:
         raise RobotFileError(f"{p}: axes: {len(axes_raw)} axes given, the URDF has {model.nq} joints")
     axes = []
-    seen = set()
+    seen: set[str] = set()
     for i, araw in enumerate(axes_raw):
         a = _table(root, "axes", araw, f"axes[{i}].")
-        aname = a.str("name", f"A{i + 1}")
-        joint = a.str("joint")
-        if not model.existJointName(joint):
-            raise a.fail("joint", f"joint {joint!r} not in {urdf.name}")
-        jid = model.getJointId(joint)
-        if model.joints[jid].idx_q != i:
-            raise a.fail("joint", f"joint {joint!r} is URDF joint {model.joints[jid].idx_q + 1}, not {i + 1}: "
-                          "list the axes in the URDF joint order")
-        if joint in seen:
-            raise a.fail("joint", f"joint {joint!r} used twice")
-        seen.add(joint)
-        sign = a.num("sign", 1.0)
-        if sign not in (1.0, -1.0):
-            raise a.fail("sign", f"= {sign:g}: must be 1 or -1")
-        fsets = araw.get("friction")
-        if fsets is None:
-            fr = [_friction_set(a, aname, 60.0)]
-        else:
-            if not isinstance(fsets, list) or not fsets:
-                raise a.fail("friction", "expected a list of {temperature_C, coulomb_Nm, viscous_Nms} tables")
-            fr = [_friction_set(_table(a, "friction", fraw, f"axes[{i}].friction[{k}]."), aname, None)
-                  for k, fraw in enumerate(fsets)]
-        lo = _q(a, "min_deg", what=f"{aname} lower limit", deg=True, signed=True)
-        hi = _q(a, "max_deg", what=f"{aname} upper limit", deg=True, signed=True)
-        if not lo < hi:
-            raise a.fail("max_deg", f"= {math.degrees(hi):g}: must be > min_deg = {math.degrees(lo):g}")
-        axes.append(Axis(
-            name=aname, joint=joint, sign=sign,
-            offset_rad=_q(a, "offset_deg", 0.0, what=f"{aname} offset", deg=True, signed=True),
-            gear_ratio=_q(a, "gear_ratio", what=f"{aname} gear ratio"),
-            rotor_inertia_kgm2=_q(a, "rotor_inertia_kgm2", what=f"{aname} rotor inertia", zero=True),
-            max_motor_torque_Nm=_q(a, "max_motor_torque_Nm", what=f"{aname} max_motor_torque"),
-            max_gear_torque_Nm=_q(a, "max_gear_torque_Nm", what=f"{aname} max_gear_torque"),
-            friction=tuple(fr), min_rad=lo, max_rad=hi,
-            max_velocity=_q(a, "max_velocity_deg_s", what=f"{aname} max_velocity", deg=True),
-            max_acceleration=_q(a, "max_acceleration_deg_s2", what=f"{aname} max_acceleration", deg=True),
-            max_jerk=_q(a, "max_jerk_deg_s3", what=f"{aname} max_jerk", deg=True),
-            torque_constant_Nm_per_A=_q(a, "torque_constant_Nm_per_A", 0.0, what=f"{aname} torque constant",
-                                        zero=True),
-            winding_resistance_ohm=_q(a, "winding_resistance_ohm", 0.0, what=f"{aname} winding resistance",
-                                      zero=True),
-        ))
+        axes.append(_read_axis(a, araw, i, model, urdf, seen))
+    return axes
 
-    pl = root.sub("payload", required=False)
+
+def _read_axis(a: _Reader, araw: dict, i: int, model, urdf: Path, seen: set[str]) -> Axis:
+    """Axis ``i`` (0-based) from its table: the URDF joint, limits, drive and friction, in SI."""
+    aname = a.str("name", f"A{i + 1}")
+    joint = a.str("joint")
+    if not model.existJointName(joint):
+        raise a.fail("joint", f"joint {joint!r} not in {urdf.name}")
+    jid = model.getJointId(joint)
+    if model.joints[jid].idx_q != i:
+        raise a.fail("joint", f"joint {joint!r} is URDF joint {model.joints[jid].idx_q + 1}, not {i + 1}: "
+                      "list the axes in the URDF joint order")
+    if joint in seen:
+        raise a.fail("joint", f"joint {joint!r} used twice")
+    seen.add(joint)
+    sign = a.num("sign", 1.0)
+    if sign not in (1.0, -1.0):
+        raise a.fail("sign", f"= {sign:g}: must be 1 or -1")
+    fsets = araw.get("friction")
+    if fsets is None:
+        fr = [_friction_set(a, aname, 60.0)]
+    else:
+        if not isinstance(fsets, list) or not fsets:
+            raise a.fail("friction", "expected a list of {temperature_C, coulomb_Nm, viscous_Nms} tables")
+        fr = [_friction_set(_table(a, "friction", fraw, f"axes[{i}].friction[{k}]."), aname, None)
+              for k, fraw in enumerate(fsets)]
+    lo = _q(a, "min_deg", what=f"{aname} lower limit", deg=True, signed=True)
+    hi = _q(a, "max_deg", what=f"{aname} upper limit", deg=True, signed=True)
+    if not lo < hi:
+        raise a.fail("max_deg", f"= {math.degrees(hi):g}: must be > min_deg = {math.degrees(lo):g}")
+    return Axis(
+        name=aname, joint=joint, sign=sign,
+        offset_rad=_q(a, "offset_deg", 0.0, what=f"{aname} offset", deg=True, signed=True),
+        gear_ratio=_q(a, "gear_ratio", what=f"{aname} gear ratio"),
+        rotor_inertia_kgm2=_q(a, "rotor_inertia_kgm2", what=f"{aname} rotor inertia", zero=True),
+        max_motor_torque_Nm=_q(a, "max_motor_torque_Nm", what=f"{aname} max_motor_torque"),
+        max_gear_torque_Nm=_q(a, "max_gear_torque_Nm", what=f"{aname} max_gear_torque"),
+        friction=tuple(fr), min_rad=lo, max_rad=hi,
+        max_velocity=_q(a, "max_velocity_deg_s", what=f"{aname} max_velocity", deg=True),
+        max_acceleration=_q(a, "max_acceleration_deg_s2", what=f"{aname} max_acceleration", deg=True),
+        max_jerk=_q(a, "max_jerk_deg_s3", what=f"{aname} max_jerk", deg=True),
+        torque_constant_Nm_per_A=_q(a, "torque_constant_Nm_per_A", 0.0, what=f"{aname} torque constant",
+                                    zero=True),
+        winding_resistance_ohm=_q(a, "winding_resistance_ohm", 0.0, what=f"{aname} winding resistance",
+                                  zero=True),
+    )
+
+
+def _read_payload(pl: _Reader | None, payload_kg: float | None) -> Payload:
+    """The ``[payload]`` table (none: no payload), its mass replaced by ``payload_kg`` [kg] when given
+    (the inertia scaled with it)."""
     if pl is None:
         payload = Payload(0.0, (0.0, 0.0, 0.0), ((0.0,) * 3,) * 3)
     else:
@@ -968,14 +997,16 @@ def robot_from_dict(doc: dict, path: Path, *, payload_kg: float | None = None, t
         else:
             ixx = iyy = izz = ixy = ixz = iyz = 0.0
         payload = Payload(m, com, ((ixx, ixy, ixz), (ixy, iyy, iyz), (ixz, iyz, izz)))
-    if payload_kg is not None:
-        if not (math.isfinite(payload_kg) and payload_kg >= 0):
-            raise RobotFileError(f"--payload = {payload_kg}: must be a finite mass >= 0 kg")
-        scale = payload_kg / payload.mass_kg if payload.mass_kg > 0 else 0.0
-        payload = Payload(payload_kg, payload.com_m,
-                          tuple(tuple(x * scale for x in row) for row in payload.inertia_kgm2))
+    if payload_kg is None:
+        return payload
+    if not (math.isfinite(payload_kg) and payload_kg >= 0):
+        raise RobotFileError(f"--payload = {payload_kg}: must be a finite mass >= 0 kg")
+    scale = payload_kg / payload.mass_kg if payload.mass_kg > 0 else 0.0
+    return Payload(payload_kg, payload.com_m, tuple(tuple(x * scale for x in row) for row in payload.inertia_kgm2))
 
-    en = root.sub("energy")
+
+def _read_energy(en: _Reader, axes: list[Axis]) -> EnergyParams:
+    """The ``[energy]`` table (paper §2), checked against the axes' drive data it needs."""
     energy = EnergyParams(
         P_l_grid_W=_q(en, "P_l_grid_W", what="constant grid-side losses", zero=True),
         P_l_DC_W=_q(en, "P_l_DC_W", what="constant DC-bus losses", zero=True),
@@ -998,41 +1029,33 @@ def robot_from_dict(doc: dict, path: Path, *, payload_kg: float | None = None, t
     if energy.copper_losses:
         for i, a in enumerate(axes):
             if a.torque_constant_Nm_per_A <= 0:
-                raise RobotFileError(f"{p}: axes[{i}].torque_constant_Nm_per_A: needed (> 0) by energy.copper_losses")
+                raise RobotFileError(f"{en.path}: axes[{i}].torque_constant_Nm_per_A: needed (> 0) by "
+                                     "energy.copper_losses")
+    return energy
 
-    cb = None
-    cr = root.sub("counterbalance", required=False)
-    if cr is not None:
-        axv = cr.num("axis", lo=1, hi=len(axes))
-        if axv != int(axv):
-            raise cr.fail("axis", f"= {axv:g}: must be an axis number 1..{len(axes)}")
-        ax = int(axv) - 1
-        piv = _vq(cr, "pivot_m", 2, what="counterbalance pivot")
-        ra = _q(cr, "attach_radius_m", what="counterbalance attachment radius")
-        ang = _q(cr, "attach_angle_deg", what="counterbalance attachment angle", deg=True, signed=True)
-        s0 = _q(cr, "s0_m", 0.0, what="counterbalance reference length", zero=True)
-        cb = Counterbalance(ax, (piv[0], piv[1]), ra, ang, _q(cr, "F0_N", what="counterbalance force", zero=True),
-                            _q(cr, "k_N_per_m", 0.0, what="counterbalance stiffness", signed=True), s0)
-        # the rod's length over the balanced axis' whole range: zero would make its torque arm 0/0
-        s_min = _shortest_rod(cb, axes[ax].min_rad, axes[ax].max_rad)
-        if not s_min >= 1e-6:
-            raise cr.fail("pivot_m", f"= {list(piv)}: the cylinder length reaches {s_min:g} m within "
-                                     f"{axes[ax].name}'s range (pivot on the attachment circle): must stay > 1e-6 m")
-        if s0 == 0.0:  # default reference length: the length at the balanced axis' zero
-            cb = Counterbalance(ax, cb.pivot_m, ra, ang, cb.F0_N, cb.k_N_per_m,
-                                float(cb.length(np.array(0.0))[0]))
 
-    ctl = root.sub("controller", required=False)
-    sync, blend_rule, blend_acc = Sync.PHASE, BlendRule.DELAY, True
-    if ctl is not None:
-        sync = _mode(ctl, "sync", Sync, Sync.PHASE)
-        blend_rule = _mode(ctl, "blend_rule", BlendRule, BlendRule.DELAY)
-        blend_acc = _bool(ctl, "blend_acceleration_limit", True)
-    _merge_payload(model, tcp, payload)
-    return Robot(name=name, model=model, axes=tuple(axes), payload=payload, energy=energy,
-                 counterbalance=cb, tcp_frame=tcp, tcp_frame_id=model.getFrameId(tcp),
-                 source=str(path), provenance=doc.get("provenance", {}), sync=sync,
-                 blend_rule=blend_rule, blend_acceleration_limit=blend_acc, description=rr.str("description", ""))
+def _read_counterbalance(cr: _Reader | None, axes: list[Axis]) -> Counterbalance | None:
+    """The ``[counterbalance]`` table (a gas spring on one axis), or None."""
+    if cr is None:
+        return None
+    axv = cr.num("axis", lo=1, hi=len(axes))
+    if axv != int(axv):
+        raise cr.fail("axis", f"= {axv:g}: must be an axis number 1..{len(axes)}")
+    ax = int(axv) - 1
+    piv = _vq(cr, "pivot_m", 2, what="counterbalance pivot")
+    ra = _q(cr, "attach_radius_m", what="counterbalance attachment radius")
+    ang = _q(cr, "attach_angle_deg", what="counterbalance attachment angle", deg=True, signed=True)
+    s0 = _q(cr, "s0_m", 0.0, what="counterbalance reference length", zero=True)
+    cb = Counterbalance(ax, (piv[0], piv[1]), ra, ang, _q(cr, "F0_N", what="counterbalance force", zero=True),
+                        _q(cr, "k_N_per_m", 0.0, what="counterbalance stiffness", signed=True), s0)
+    # the rod's length over the balanced axis' whole range: zero would make its torque arm 0/0
+    s_min = _shortest_rod(cb, axes[ax].min_rad, axes[ax].max_rad)
+    if not s_min >= 1e-6:
+        raise cr.fail("pivot_m", f"= {list(piv)}: the cylinder length reaches {s_min:g} m within "
+                                 f"{axes[ax].name}'s range (pivot on the attachment circle): must stay > 1e-6 m")
+    if s0 == 0.0:  # default reference length: the length at the balanced axis' zero
+        cb = Counterbalance(ax, cb.pivot_m, ra, ang, cb.F0_N, cb.k_N_per_m, float(cb.length(np.array(0.0))[0]))
+    return cb
 
 
 def _merge_payload(model, frame: str, payload: Payload) -> None:
