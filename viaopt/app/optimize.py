@@ -194,6 +194,74 @@ def verify(program: LoadedProgram, insertions: list[ViaInsertion], claims: dict[
     return data, ev, figures, failures
 
 
+def _optimize_motions(program: LoadedProgram, robot, options: OptimizeOptions, planner, todo, objective: Objective,
+                      progress) -> tuple[list[MotionOptimization], dict[int, OptimizeResult], int]:
+    """Every motion of ``todo`` optimized where it can be: (records in order, {number: improved result},
+    planner evaluations)."""
+    records: list[MotionOptimization] = []
+    claims: dict[int, OptimizeResult] = {}
+    nfev = 0
+    for done, pm in enumerate(todo):
+        if not pm.optimizable:
+            records.append(MotionOptimization(pm.number, pm.line, None, pm.reason))
+            continue
+        if objective_spec(objective).writes_overrides and \
+                not getattr(program.krl.motions[pm.index], "overrides_writable", True):
+            records.append(MotionOptimization(pm.number, pm.line, None, "its own WITH list sets its speed, so no "
+                                              "override can be written for it: not optimized for this objective "
+                                              "(time and inertia write no overrides)"))
+            continue
+
+        def report(msg, i, n, pm=pm, done=done):
+            if progress:
+                progress(f"motion {pm.number} ({done + 1}/{len(todo)}): {msg}", i, n)
+
+        r = optimize_motion(robot, pm.start, pm.motion, options, planner=planner, progress=report)
+        nfev += r.nfev
+        records.append(MotionOptimization(pm.number, pm.line, r, r.message, start=pm.start))
+        if r.improved:
+            claims[pm.number] = r
+    return records, claims, nfev
+
+
+def _verified(program: LoadedProgram, insertions: list[ViaInsertion], claims, robot, planner,
+              initial: ProgramEvaluation, objective: Objective):
+    """The insertions that survive :func:`verify` (a failing one dropped and the rest verified again):
+    (insertions, src bytes or None, evaluation of the written program, {number: figures},
+    {number: why dropped})."""
+    dropped: dict[int, str] = {}
+    data, verified, figures = None, initial, {}
+    for _ in range(len(insertions) + 1):
+        if not insertions:
+            break
+        data, verified, figures, failures = verify(program, insertions, claims, robot, planner, initial, objective)
+        if not failures:
+            break
+        dropped.update(failures)
+        insertions = [i for i in insertions if i.motion_index + 1 not in failures]
+        data, verified, figures = None, initial, {}
+    return insertions, data, verified, figures, dropped
+
+
+def _checked_records(records, initial: ProgramEvaluation, figures: dict, dropped: dict,
+                     P_hold: float) -> list[MotionOptimization]:
+    """The records with the input's and the written program's figures, or why a motion was not written."""
+    out_records = []
+    for rec in records:
+        if rec.result is None:
+            out_records.append(rec)
+            continue
+        t_thr = rec.result.t_thr_s
+        init = _with_cycle(_figures(initial, rec.number, rec.number), t_thr, P_hold)
+        if rec.number in figures:
+            out_records.append(replace(rec, written=True, initial=init, verified=figures[rec.number]))
+        elif rec.number in dropped:
+            out_records.append(replace(rec, message=f"not written: {dropped[rec.number]}", initial=init))
+        else:
+            out_records.append(replace(rec, initial=init))
+    return out_records
+
+
 def optimize_program(program: LoadedProgram, robot, options: OptimizeOptions, planner, *,
                      motion: int | None = None,
                      progress: Callable[[str, int, int], None] | None = None) -> ProgramOptimization:
@@ -223,55 +291,11 @@ def optimize_program(program: LoadedProgram, robot, options: OptimizeOptions, pl
         if not pm.optimizable:
             raise InputError(f"--motion {motion} (line {pm.line}): {pm.reason}")
         todo = [pm]
-    records: list[MotionOptimization] = []
-    claims: dict[int, OptimizeResult] = {}
-    nfev = 0
-    for done, pm in enumerate(todo):
-        if not pm.optimizable:
-            records.append(MotionOptimization(pm.number, pm.line, None, pm.reason))
-            continue
-        if objective_spec(objective).writes_overrides and \
-                not getattr(program.krl.motions[pm.index], "overrides_writable", True):
-            records.append(MotionOptimization(pm.number, pm.line, None, "its own WITH list sets its speed, so no "
-                                              "override can be written for it: not optimized for this objective "
-                                              "(time and inertia write no overrides)"))
-            continue
-
-        def report(msg, i, n, pm=pm, done=done):
-            if progress:
-                progress(f"motion {pm.number} ({done + 1}/{len(todo)}): {msg}", i, n)
-
-        r = optimize_motion(robot, pm.start, pm.motion, options, planner=planner, progress=report)
-        nfev += r.nfev
-        records.append(MotionOptimization(pm.number, pm.line, r, r.message, start=pm.start))
-        if r.improved:
-            claims[pm.number] = r
+    records, claims, nfev = _optimize_motions(program, robot, options, planner, todo, objective, progress)
     insertions = [insertion_for(n, r, objective) for n, r in claims.items()]
-    dropped: dict[int, str] = {}
-    data, verified, figures = None, initial, {}
-    for _ in range(len(insertions) + 1):
-        if not insertions:
-            break
-        data, verified, figures, failures = verify(program, insertions, claims, robot, planner, initial, objective)
-        if not failures:
-            break
-        dropped.update(failures)
-        insertions = [i for i in insertions if i.motion_index + 1 not in failures]
-        data, verified, figures = None, initial, {}
-    out_records = []
-    P_hold = robot.energy.P_hold_W
-    for rec in records:
-        if rec.result is None:
-            out_records.append(rec)
-            continue
-        t_thr = rec.result.t_thr_s
-        init = _with_cycle(_figures(initial, rec.number, rec.number), t_thr, P_hold)
-        if rec.number in figures:
-            out_records.append(replace(rec, written=True, initial=init, verified=figures[rec.number]))
-        elif rec.number in dropped:
-            out_records.append(replace(rec, message=f"not written: {dropped[rec.number]}", initial=init))
-        else:
-            out_records.append(replace(rec, initial=init))
+    insertions, data, verified, figures, dropped = _verified(program, insertions, claims, robot, planner, initial,
+                                                             objective)
+    out_records = _checked_records(records, initial, figures, dropped, robot.energy.P_hold_W)
     improved = bool(insertions)
     if improved:
         message = f"{len(insertions)} motion(s) improved; the written program was read back and re-evaluated"

@@ -899,55 +899,83 @@ def _solve(prob: MotionProblem, spec: ObjectiveSpec, initial: Candidate, opt: Op
         vals = [prob.objective_value(c) for c in prob.candidates(gs)]
         order = np.argsort(vals)[:3]
         starts += [gs[i] for i in order]
-    runs = []
-    nit = 0
-
-    def run_all(points, label, tag):
-        nonlocal nit
-        outs = []
-        if prob._pool is not None and len(points) > 1:
-            # one thread per start, every evaluation on the worker processes: the cores stay busy as long
-            # as any start has work (each start's result depends on its own evaluations alone)
-            outs = _threaded_starts(prob, points, opt.maxiter, progress, label)
-        else:
-            for k, p0 in enumerate(points):
-                if progress:
-                    progress(f"{label} {k + 1}/{len(points)}", k, len(points))
-                outs.append(_run_start(prob, p0, opt.maxiter))
-        for k, (x, n_it, msg, visited) in enumerate(outs):
-            nit += n_it
-            c = prob.candidate(x)
-            ok, _ = prob.meets_constraints(c, x)
-            runs.append({"start": tag(k), "objective": prob.objective_value(c), "feasible": ok,
-                         "message": msg, "x": x, "candidate": c, "visited": visited})
-
-    run_all(starts, f"{objective} start", lambda k: k)
+    runs: list[dict] = []
+    nit = _run_all(prob, opt, progress, starts, f"{objective} start", lambda k: k, runs)
     if opt.restarts > 0:
-        # SLSQP's quasi-Newton model degrades on the kinked travel time (most runs end at the
-        # iteration limit): restart it from the best distinct feasible points visited so far, first the
-        # best of each start's own path (each start explores its own basin; the overall best few often
-        # lie in one), then the overall best
-        admissible = prob.admissible_visited()
-        per_start = []
-        for r in runs:
-            mine = [(v, b) for v, b in admissible if (opt.dt_opt, b) in r["visited"]]
-            if mine:
-                per_start.append(mine[0])
-        picks: list[np.ndarray] = []
-        for _, b in sorted(per_start) + admissible:
-            x = np.frombuffer(b, dtype=float).copy()
-            if all(np.abs(x - y).max() > 0.02 for y in picks):
-                picks.append(x)
-            if len(picks) >= opt.restarts:
-                break
+        picks = _restart_points(prob, opt, runs)
         if picks:
-            run_all(picks, f"{objective} restart", lambda k: f"restart {k}")
+            nit += _run_all(prob, opt, progress, picks, f"{objective} restart", lambda k: f"restart {k}", runs)
     if progress:
         progress(f"{objective} done", len(starts), len(starts))
-    # candidates for the result: every admissible point the solver visited (a run may end just
-    # outside a constraint), best first; the first whose quantized form passes the final check at
-    # the fine sample spacing, with its neighbourhood (robust_candidate), is returned
-    result_c: Candidate | None = None
+    result_c, result_raw, message, checked = _final_choice(prob, spec, opt, runs)
+    records = [{k: v for k, v in r.items() if k not in ("x", "candidate", "visited")} for r in runs]
+    if result_c is None:
+        return OptimizeResult(False, False, 1 if checked else 2,
+                              message or "no start reached a feasible point; the initial motion is returned",
+                              initial, initial, prob.nfev, nit, time.perf_counter() - t_start, objective, prob.t_thr,
+                              records)
+    better, why = _beats(spec, initial, result_c, prob)
+    status = 0 if better else 1
+    return OptimizeResult(
+        success=better, improved=better, status=status,
+        message="optimized" if better else why, initial=initial,
+        optimized=result_c if better else initial, nfev=prob.nfev, nit=nit,
+        wall_time_s=time.perf_counter() - t_start, objective=objective, t_thr_s=prob.t_thr,
+        starts=records, raw=result_raw if better else None)
+
+
+def _run_all(prob: MotionProblem, opt: OptimizeOptions, progress, points, label: str, tag, runs: list) -> int:
+    """SLSQP from every point (side by side in threads when there are worker processes, else one after
+    another), each run's record appended to ``runs``; returns the iterations summed."""
+    if prob._pool is not None and len(points) > 1:
+        # one thread per start, every evaluation on the worker processes: the cores stay busy as long
+        # as any start has work (each start's result depends on its own evaluations alone)
+        outs = _threaded_starts(prob, points, opt.maxiter, progress, label)
+    else:
+        outs = []
+        for k, p0 in enumerate(points):
+            if progress:
+                progress(f"{label} {k + 1}/{len(points)}", k, len(points))
+            outs.append(_run_start(prob, p0, opt.maxiter))
+    nit = 0
+    for k, (x, n_it, msg, visited) in enumerate(outs):
+        nit += n_it
+        c = prob.candidate(x)
+        ok, _ = prob.meets_constraints(c, x)
+        runs.append({"start": tag(k), "objective": prob.objective_value(c), "feasible": ok,
+                     "message": msg, "x": x, "candidate": c, "visited": visited})
+    return nit
+
+
+def _restart_points(prob: MotionProblem, opt: OptimizeOptions, runs: list) -> list[np.ndarray]:
+    """Up to ``opt.restarts`` distinct feasible points visited to restart SLSQP from.
+
+    SLSQP's quasi-Newton model degrades on the kinked travel time (most runs end at the iteration
+    limit): it is restarted from the best distinct feasible points visited so far, first the best of each
+    start's own path (each start explores its own basin; the overall best few often lie in one), then
+    the overall best."""
+    admissible = prob.admissible_visited()
+    per_start = []
+    for r in runs:
+        mine = [(v, b) for v, b in admissible if (opt.dt_opt, b) in r["visited"]]
+        if mine:
+            per_start.append(mine[0])
+    picks: list[np.ndarray] = []
+    for _, b in sorted(per_start) + admissible:
+        x = np.frombuffer(b, dtype=float).copy()
+        if all(np.abs(x - y).max() > 0.02 for y in picks):
+            picks.append(x)
+        if len(picks) >= opt.restarts:
+            break
+    return picks
+
+
+def _final_choice(prob: MotionProblem, spec: ObjectiveSpec, opt: OptimizeOptions, runs: list):
+    """The result among every admissible point the solver visited (a run may end just outside a
+    constraint), best first: the first whose quantized form passes the final check at the fine sample
+    spacing, with its neighbourhood (:func:`robust_candidate`), tidied (and slowed down for
+    ``time-slowed``).  Returns (candidate or None, the candidate before tidying, message, points checked);
+    the chosen point's record is appended to ``runs``."""
     message = "no start reached a feasible point; the initial motion is returned"
     checked = 0
     for val, pk in prob.admissible_visited():
@@ -964,27 +992,13 @@ def _solve(prob: MotionProblem, spec: ObjectiveSpec, initial: Candidate, opt: Op
                            "slow down; the initial motion is returned")
                 break
         if fine is not None:
-            result_c, result_raw = fine, raw
             runs.append({"start": "best visited", "objective": val, "feasible": True,
                          "message": "best feasible point visited", "x": pk, "candidate": fine})
-            break
+            return fine, raw, message, checked
         message = why
         if checked >= opt.final_checks:
             break
-    if result_c is None:
-        return OptimizeResult(False, False, 1 if checked else 2,
-                              message or "no start reached a feasible point; the initial motion is returned",
-                              initial, initial, prob.nfev, nit, time.perf_counter() - t_start, objective, prob.t_thr,
-                              [{k: v for k, v in r.items() if k not in ("x", "candidate", "visited")} for r in runs])
-    better, why = _beats(spec, initial, result_c, prob)
-    status = 0 if better else 1
-    return OptimizeResult(
-        success=better, improved=better, status=status,
-        message="optimized" if better else why, initial=initial,
-        optimized=result_c if better else initial, nfev=prob.nfev, nit=nit,
-        wall_time_s=time.perf_counter() - t_start, objective=objective, t_thr_s=prob.t_thr,
-        starts=[{k: v for k, v in r.items() if k not in ("x", "candidate", "visited")} for r in runs],
-        raw=result_raw if better else None)
+    return None, None, message, checked
 
 
 #: a result must beat the initial motion by this share of its objective [-]
