@@ -44,7 +44,7 @@ def test_every_robot_file_range_is_documented():
     from viaopt.robot.model import SANE
 
     text = (ROOT / "docs" / "robot-file.md").read_text(encoding="utf-8").split("## Accepted ranges", 1)[1]
-    for key, (lo, hi, unit) in SANE.items():
+    for key, (_, hi, _unit) in SANE.items():
         row = next((ln for ln in text.splitlines() if ln.startswith(f"| `{key}` |")), None)
         assert row is not None, f"docs/robot-file.md: no accepted-range row for {key}"
         assert f"to {hi:g}" in row, (key, row)
