@@ -103,21 +103,17 @@ def test_identification_recovers_known_friction_within_3_percent(tmp_path):
     om = u * qd
     tau = gear / u + r.rotor_inertia * u * qdd + fc_true * np.tanh(om / dyn.FRICTION_SMOOTHING_RAD_S) + fv_true * om
     tau_noisy = tau + rng.normal(0, 0.0005, tau.shape)  # encoder-current noise, ~10 % of the wrist Coulomb term
-    fits = fit_friction(r, q, qd, qdd, tau_noisy, guarded=False)  # identify-friction's plain fit
+    fits = fit_friction(r, q, qd, qdd, tau_noisy)
     assert len(fits) == 6
     for i, f in enumerate(fits):
+        assert f.identified and not f.not_identified and f.warning is None, f
         assert f.coulomb_Nm == pytest.approx(fc_true[i], rel=0.03), f
         assert f.viscous_Nms == pytest.approx(fv_true[i], rel=0.03), f
         assert f.r2 > 0.9
-    # the guarded fit (viaopt identify) of the same data: every coefficient positive and determined, so
-    # the bounded solution is the plain one
-    for f, g in zip(fits, fit_friction(r, q, qd, qdd, tau_noisy)):
-        assert g.identified and not g.not_identified and g.warning is None, g
-        assert (g.coulomb_Nm, g.viscous_Nms, g.r2) == pytest.approx((f.coulomb_Nm, f.viscous_Nms, f.r2), rel=1e-9)
     # per temperature band (two bands, different friction)
     temp = np.where(t[:, None] < 3, 30.0, 50.0) * np.ones(6)
     tau2 = tau_noisy + np.where(t[:, None] < 3, 0.0, 0.5 * fc_true * np.tanh(om / dyn.FRICTION_SMOOTHING_RAD_S))
-    bands = fit_friction(r, q, qd, qdd, tau2, temperature=temp, band_C=10.0, guarded=False)
+    bands = fit_friction(r, q, qd, qdd, tau2, temperature=temp, band_C=10.0)
     hot = [f for f in bands if f.temperature_C == 50.0]
     assert len(hot) == 6 and hot[0].coulomb_Nm == pytest.approx(1.5 * fc_true[0], rel=0.05)
     # --write keeps the comments and the file loads with the new values
@@ -182,7 +178,7 @@ def test_regression_write_friction_creates_a_missing_file_with_a_valid_urdf_path
     qdd = np.zeros((400, 6))
     om = r.gear_ratio * qd
     tau = dyn.gear_torques(r, q, qd, qdd) / r.gear_ratio + 0.02 * np.tanh(om / dyn.FRICTION_SMOOTHING_RAD_S) + 1e-4 * om
-    fits = fit_friction(r, q, qd, qdd, tau, guarded=False)
+    fits = fit_friction(r, q, qd, qdd, tau)
     new = tmp_path / "elsewhere" / "my_ur3e.toml"
     new.parent.mkdir()
     write_friction(new, fits, template=r.source)
@@ -209,3 +205,27 @@ def test_text_output_names_axes_as_the_robot_does():
                         "--robot-file", str(UR5)], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert " J2 " in r.stdout and " A2 " not in r.stdout
+
+
+def test_regression_identify_friction_never_returns_negative_friction(tmp_path):
+    """A recording whose torque falls with speed (a viscous term of -1e-4 N·m·s/rad, which plain least
+    squares fitted as negative): identify-friction, like identify, keeps both coefficients >= 0."""
+    from viaopt.app.measure import friction_command
+
+    r = load_robot(robot_file=UR3E)
+    t = np.linspace(0, 4, 800)
+    q = 0.8 * np.sin(np.outer(t, [1.0, 1.2, 0.9, 1.5, 1.3, 1.7]))
+    qd = np.gradient(q, t, axis=0)
+    qdd = np.gradient(qd, t, axis=0)
+    u = r.gear_ratio
+    tau = dyn.gear_torques(r, q, qd, qdd) / u + r.rotor_inertia * u * qdd + 0.01 * np.tanh(u * qd / 0.5) \
+        - 1e-4 * u * qd
+    cols = ["t"] + [f"q{i + 1}" for i in range(6)] + [f"tau_meas{i + 1}" for i in range(6)] + ["phase"]
+    rows = [",".join(cols)] + [",".join([f"{t[k]:.6f}"] + [f"{x:.9g}" for x in q[k]] + [f"{x:.9g}" for x in tau[k]]
+                                        + ["MOTION"]) for k in range(t.size)]
+    f = tmp_path / "trace.csv"
+    f.write_text("\n".join(rows) + "\n")
+    fits = friction_command(r, f)["fits"]
+    assert len(fits) == 6
+    for x in fits:
+        assert x["coulomb_Nm"] >= 0.0 and x["viscous_Nms"] >= 0.0, x

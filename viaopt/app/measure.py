@@ -59,12 +59,13 @@ def validate_command(robot, logs, trajectory, power, offset_s: float = 0.0, plot
 
 def friction_command(robot, trace: Path, torque_constant: float | None = None, band_C: float | None = None,
                      write: Path | None = None) -> dict:
-    """``viaopt identify-friction``: the plain friction fit per axis (and per motor-temperature band
-    of ``band_C`` [°C]) of a recording, currents scaled by ``torque_constant`` [N·m/A] (default the
-    robot file's); ``write`` updates or creates that drive file.  Returns the JSON dict."""
+    """``viaopt identify-friction``: the guarded friction fit (``f_c, f_v >= 0``, what the recording does
+    not determine kept at the robot file's values) per axis (and per motor-temperature band of ``band_C``
+    [°C]) of a recording, currents scaled by ``torque_constant`` [N·m/A] (default the robot file's);
+    ``write`` updates or creates that drive file.  Returns the JSON dict."""
     fd = load_friction_data(trace, robot, torque_constant)
     fits = fit_friction(robot, fd.q, fd.qd, fd.qdd, fd.tau, temperature=fd.temperature if band_C else None,
-                        band_C=band_C, guarded=False)
+                        band_C=band_C)
     if write is not None:
         write_friction(write, fits, template=robot.source)
     return {"robot": robot.name, "fits": [f.as_dict(BAND_KEYS) for f in fits], "written": str(write) if write else None}

@@ -24,8 +24,6 @@ from .lsq import COND_MAX, bounded_lsq
 R2_WARN = 0.5
 #: fewer moving samples than this do not identify an axis' friction (guarded fit)
 MIN_MOVING_SAMPLES = 8
-#: a band with fewer moving samples than this gives no plain fit (``guarded=False``)
-MIN_PLAIN_SAMPLES = 3
 
 _NAN = float("nan")
 
@@ -105,16 +103,6 @@ def _regressor(w: np.ndarray) -> np.ndarray:
     return np.column_stack([np.tanh(w / dyn.FRICTION_SMOOTHING_RAD_S), w])
 
 
-def _plain_fit(axis: str, w: np.ndarray, y: np.ndarray, temperature_C: float | None) -> FrictionFit:
-    """Unconstrained least squares of the residual torques ``y`` [N·m] at motor speeds ``w`` [rad/s]."""
-    X = _regressor(w)
-    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
-    ss_res = float(np.sum((y - X @ coef) ** 2))
-    ss_tot = float(np.sum((y - y.mean()) ** 2)) or 1e-300
-    return FrictionFit(axis=axis, coulomb_Nm=float(coef[0]), viscous_Nms=float(coef[1]), r2=1.0 - ss_res / ss_tot,
-                       rms_Nm=float(np.sqrt(ss_res / y.size)), samples=int(y.size), temperature_C=temperature_C)
-
-
 def _guarded_fit(axis: str, w, y, aq, tau, base, cond_max: float, temperature_C: float | None) -> FrictionFit:
     """``f_c, f_v ≥ 0`` by :func:`~viaopt.identify.lsq.bounded_lsq` of the residual torques ``y``
     [N·m] at motor speeds ``w`` [rad/s], with its warnings; ``aq`` the fitted |q̇| [rad/s], ``tau``
@@ -139,25 +127,24 @@ def _guarded_fit(axis: str, w, y, aq, tau, base, cond_max: float, temperature_C:
 
 
 def fit_friction(robot: Robot, q, qd, qdd, tau_motor, temperature=None, band_C: float | None = None,
-                 min_speed: float = 1.0, guarded: bool = True, cond_max: float | None = None) -> list[FrictionFit]:
+                 min_speed: float = 1.0, cond_max: float | None = None) -> list[FrictionFit]:
     """Fit ``f_c``, ``f_v`` per axis (and per temperature band) to measured motor torques minus the
     rigid-body model.
 
-    Guarded (``viaopt identify``): every axis (band) gets a verdict: fewer than
+    The one friction fit of ``viaopt identify`` and ``viaopt identify-friction``: every axis (band) gets
+    a verdict: fewer than
     :data:`MIN_MOVING_SAMPLES` samples above ``min_speed`` → not identified, with the reason; a
     coefficient the log does not determine (the scaled regressor ``[sgn ω, ω]`` worse conditioned
     than ``cond_max``, e.g. an axis that always moves at one speed) → kept at the robot file's value,
     with a warning; ``f_c, f_v ≥ 0``, and a negative unconstrained coefficient gives the
     non-negative fit with a warning naming the unconstrained value; R² < :data:`R2_WARN` → a
-    warning.  Nothing is dropped or clamped silently.  Plain (``guarded=False``, ``viaopt
-    identify-friction``): unconstrained least squares, signs free (:func:`write_friction` writes a
-    negative value as 0 and says so); a band of fewer than :data:`MIN_PLAIN_SAMPLES` moving samples
-    is left out.
+    warning.  Nothing is dropped or clamped silently.
 
     Parameters
     ----------
     robot : Robot
-        The model (its rigid-body part is subtracted; its friction is the guarded fit's fallback).
+        The model (its rigid-body part is subtracted; its friction is what an undetermined
+        coefficient keeps).
     q, qd, qdd : (N, n)
         Joint positions [rad], velocities [rad/s], accelerations [rad/s²].
     tau_motor : (N, n)
@@ -166,10 +153,8 @@ def fit_friction(robot: Robot, q, qd, qdd, tau_motor, temperature=None, band_C: 
         Motor temperatures [°C]; with ``band_C`` the fit is made per band of that width [°C].
     min_speed : float
         Motor speeds below this [rad/s] are left out.
-    guarded : bool
-        The bounded fit with a verdict per axis (True) or the plain least-squares fit (False).
     cond_max : float, optional
-        Largest acceptable condition number [-] of the guarded fit (default
+        Largest acceptable condition number [-] of the fit (default
         :data:`viaopt.identify.lsq.COND_MAX`).
 
     Returns
@@ -181,7 +166,7 @@ def fit_friction(robot: Robot, q, qd, qdd, tau_motor, temperature=None, band_C: 
     u = robot.gear_ratio
     resid = tau - (dyn.gear_torques(robot, q, qd, qdd) / u + robot.rotor_inertia * u * qdd)
     omega = u * qd
-    fc0, fv0 = robot.friction() if guarded else (None, None)
+    fc0, fv0 = robot.friction()
     cond = COND_MAX if cond_max is None else cond_max
     out = []
     for i, ax in enumerate(robot.axes):
@@ -189,10 +174,7 @@ def fit_friction(robot: Robot, q, qd, qdd, tau_motor, temperature=None, band_C: 
             sel = band & (np.abs(omega[:, i]) > min_speed)
             n = int(sel.sum())
             t_C = float(T[sel].mean()) if T is not None and n else None
-            if not guarded:
-                if n >= MIN_PLAIN_SAMPLES:
-                    out.append(_plain_fit(ax.name, omega[sel, i], resid[sel, i], t_C))
-            elif n < MIN_MOVING_SAMPLES:
+            if n < MIN_MOVING_SAMPLES:
                 top = float(np.max(np.abs(qd[band, i]))) if qd[band, i].size else 0.0
                 out.append(FrictionFit(ax.name, _NAN, _NAN, _NAN, _NAN, n, False,
                                        f"moved faster than {min_speed / u[i]:.3g} rad/s in only {n} samples "
@@ -245,7 +227,8 @@ def write_friction(path, fits: list[FrictionFit], template=None) -> None:
         by_axis.setdefault(f.axis, []).append(f)
     for i, ax in enumerate(doc["axes"]):
         name = ax.get("name", f"A{i + 1}")
-        fs = by_axis.get(name)
+        # an axis (band) the recording did not identify keeps the file's friction
+        fs = [f for f in by_axis.get(name, ()) if f.identified and np.isfinite([f.coulomb_Nm, f.viscous_Nms]).all()]
         if not fs:
             continue
         if len(fs) == 1 and fs[0].temperature_C is None:
@@ -254,6 +237,7 @@ def write_friction(path, fits: list[FrictionFit], template=None) -> None:
                 item = tomlkit.item(round(max(v, 0.0), nd))  # the old value's comment (an estimate) is replaced
                 item.comment(f"[FIT identify-friction] R² {f.r2:.2f}, {f.samples} samples"
                              + (f"; fitted {v:.3g} < 0, written as 0" if v < 0 else "")
+                             + (f"; {f.warning}" if f.warning else "")
                              + (f"; R² below {R2_WARN}: doubtful" if f.r2 < R2_WARN else ""))
                 ax[key] = item
         else:
@@ -261,7 +245,8 @@ def write_friction(path, fits: list[FrictionFit], template=None) -> None:
             for f in sorted(fs, key=lambda f: f.temperature_C or 0.0):
                 t = tomlkit.inline_table()
                 t.update({"temperature_C": round(f.temperature_C or 0.0, 2),
-                          "coulomb_Nm": round(max(f.coulomb_Nm, 0), 8), "viscous_Nms": round(max(f.viscous_Nms, 0), 10)})
+                          "coulomb_Nm": round(max(f.coulomb_Nm, 0.0), 8),
+                          "viscous_Nms": round(max(f.viscous_Nms, 0.0), 10)})
                 arr.append(t)
             ax["friction"] = arr
     atomic_write_text(p, tomlkit.dumps(doc))
