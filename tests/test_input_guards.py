@@ -209,3 +209,18 @@ def test_regression_phase_sync_profile_error_names_the_axis_whose_limit_underflo
     acc = [100.0, 100.0, 1e-300, 100.0, 100.0, 100.0]
     with pytest.raises(PlanningError, match=r"axis A3: motion profile acceleration limit"):
         ControllerPlanner().plan(kr210, a, [motion(b, acc=acc)])
+
+
+def test_regression_a_motion_left_alone_has_its_input_figures_in_the_json_not_nulls(tmp_path, capsys):
+    """Three blending motions (none optimized: each blends into a neighbour) still carry their figures:
+    initial = optimized = the input's, at their own time."""
+    p = program(tmp_path, "blends", HOME, "$APO.CPTP=50", "PTP {A1 40,A2 -70,A3 80,A4 10,A5 20,A6 0} C_PTP",
+                "PTP {A1 10,A2 -80,A3 95,A4 0,A5 25,A6 0} C_PTP", HOME)
+    code, stdout, err = cli(capsys, "optimize", p, "--robot", "kr210", "--objective", "energy", "--json")
+    assert code == 1, err  # nothing improved
+    motions = json.loads(stdout)["motions"]
+    assert len(motions) == 3
+    for m in motions:
+        assert m["improved"] is False and "blends" in m["message"]
+        assert m["initial"] == m["optimized"] and m["t_thr_s"] == m["initial"]["travel_time_s"]
+        assert all(isinstance(v, float) and np.isfinite(v) for v in m["initial"].values())

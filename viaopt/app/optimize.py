@@ -248,8 +248,9 @@ def _checked_records(records, initial: ProgramEvaluation, figures: dict, dropped
     """The records with the input's and the written program's figures, or why a motion was not written."""
     out_records = []
     for rec in records:
-        if rec.result is None:
-            out_records.append(rec)
+        if rec.result is None:  # not optimized: the input's figures, at its own time (no figure null)
+            own = _figures(initial, rec.number, rec.number)
+            out_records.append(replace(rec, initial=_with_cycle(own, own["travel_time_s"], P_hold)))
             continue
         t_thr = rec.result.t_thr_s
         init = _with_cycle(_figures(initial, rec.number, rec.number), t_thr, P_hold)
@@ -337,7 +338,7 @@ def _motion_dict(rec: MotionOptimization, objective: Objective, res: ProgramOpti
     r = rec.result
     d = {"index": rec.number, "line": rec.line, "improved": rec.written, "message": rec.message,
          "initial": rec.initial, "optimized": rec.verified if rec.written else rec.initial,
-         "t_thr_s": None if r is None else r.t_thr_s, "evaluations": 0 if r is None else r.nfev}
+         "t_thr_s": rec.initial["travel_time_s"] if r is None else r.t_thr_s, "evaluations": 0 if r is None else r.nfev}
     if r is not None:
         o = r.optimized
         d["claimed"] = {"travel_time_s": o.travel_time_s, "energy_J": o.energy_J, "cycle_energy_J": o.cycle_energy_J}
@@ -346,7 +347,7 @@ def _motion_dict(rec: MotionOptimization, objective: Objective, res: ProgramOpti
             if objective is Objective.INERTIA:
                 d.update(tube_distance_m=o.tube_distance_m, inertia_initial=r.initial.inertia,
                          inertia_optimized=o.inertia)
-        if res is not None and rec.initial is not None:
+        if res is not None:
             d.update(_explain(rec, res, robot))
     return d
 
