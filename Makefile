@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench calibrate clean system-deps lock
+.PHONY: demo test test-fast bench calibrate clean system-deps lock
 
 LOCK := requirements.lock
 
@@ -42,9 +42,16 @@ system-deps:
 			apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
 		else echo "chromium not found and cannot be installed here: the browser test is skipped"; fi; }
 
+# everything, then the fast tests again on the NumPy path (the compiled kernels switched off), as a
+# machine without a C compiler runs them
 test: $(STAMP) system-deps
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest
+	VIAOPT_KERNELS=0 $(BIN)/python -m pytest -q -m "not slow"
+
+# the fast tests only (under two minutes)
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/evaluate.py --json

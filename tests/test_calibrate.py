@@ -65,6 +65,7 @@ def test_identifiability_recovers_torque_limit_and_constant_losses_and_names_the
         assert abs(f.time_error_percent) < 1.0 and abs(f.energy_error_percent) < 2.0
 
 
+@pytest.mark.slow
 def test_cross_validation_prediction_does_not_see_the_held_out_rows_figures(tmp_path, kr210):
     names = ["motor_A2", "P_l_DC"]
     progs = ["T1_init.src", "T3_init.src", "T1_energy.src"]

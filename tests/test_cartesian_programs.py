@@ -58,6 +58,7 @@ def test_comparison_cartesian_program_evaluates_like_its_joint_twin(kr210, tmp_p
     assert b.energy_J == pytest.approx(a.energy_J, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_cartesian_program_optimizes_and_reads_back(kr210, tmp_path):
     _, cart, cfg = write_programs(kr210, tmp_path, "T1")
     out = tmp_path / "opt" / "cart.src"
@@ -74,6 +75,7 @@ def test_cartesian_program_optimizes_and_reads_back(kr210, tmp_path):
     assert again["travel_time_s"] == pytest.approx(d["optimized"]["travel_time_s"], rel=1e-9)
 
 
+@pytest.mark.slow
 def test_unreachable_cartesian_point_names_file_line_and_point(kr210, tmp_path):
     p = tmp_path / "far.src"
     p.write_text("DEF far( )\n$TOOL = $NULLFRAME\n$BASE = $NULLFRAME\nPTP {A1 0, A2 -90, A3 90, A4 0, A5 0, A6 0}\n"

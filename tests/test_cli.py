@@ -40,6 +40,7 @@ def test_cli_evaluate_json_and_trace(tmp_path):
     assert "tau6" in header and "omega1" in header and "p_mech3" in header
 
 
+@pytest.mark.slow
 def test_cli_bad_input_exit_2_nothing_written(tmp_path):
     out = tmp_path / "o.src"
     r = viaopt("optimize", str(KRL / "errors" / "unterminated_aggregate.src"), "--objective", "time", "--out", str(out))
@@ -49,6 +50,7 @@ def test_cli_bad_input_exit_2_nothing_written(tmp_path):
     assert r.returncode == 2 and "unknown robot" in r.stderr
 
 
+@pytest.mark.slow
 def test_cli_optimize_time_writes_program_that_reevaluates(tmp_path):
     out = tmp_path / "T3_time.src"
     r = viaopt("optimize", "examples/T3.src", "--objective", "time", "--starts", "1", "--out", str(out), "--json")
@@ -61,6 +63,7 @@ def test_cli_optimize_time_writes_program_that_reevaluates(tmp_path):
     assert ev["energy_J"] == pytest.approx(d["optimized"]["energy_J"], rel=0.005)
 
 
+@pytest.mark.slow
 def test_cli_optimize_energy_written_program_reevaluates(tmp_path):
     """Energy at equal time on T3: the written program (an approximated via-point, and overrides
     where the optimum has them) re-evaluates to the claimed time and energy within 0.5 %, within
@@ -80,6 +83,7 @@ def test_cli_optimize_energy_written_program_reevaluates(tmp_path):
     assert ev["energy_J"] < m["initial"]["energy_J"]
 
 
+@pytest.mark.slow
 def test_cli_optimize_time_slowed_writes_overrides_that_reevaluate(tmp_path):
     """Time, then slowed to the initial time, on T1: the written program carries the via-point and
     the $VEL_AXIS/$ACC_AXIS overrides below 100 % (and restores them after the motion); it
@@ -102,6 +106,7 @@ def test_cli_optimize_time_slowed_writes_overrides_that_reevaluate(tmp_path):
 
 @pytest.mark.parametrize("path", sorted(KRL.glob("*.src")) + sorted((ROOT / "examples").glob("*.src")),
                          ids=lambda p: p.name)
+@pytest.mark.slow
 def test_cli_evaluate_reads_every_test_program(path):
     r = viaopt("evaluate", str(path), "--json", "--dat", str(KRL / "config.dat"))
     assert r.returncode == 0, r.stderr
@@ -114,6 +119,7 @@ def test_cli_limit_error_names_axis_value_limit():
     assert r.returncode == 2 and "A2 = -150 deg is outside the robot's limits [-140, -5] deg" in r.stderr
 
 
+@pytest.mark.slow
 def test_cli_optimize_constraint_options_and_message_with_brackets():
     r = viaopt("optimize", "examples/T1.src", "--objective", "time", "--box", "1,2")
     assert r.returncode == 2 and "xmin,ymin,zmin,xmax,ymax,zmax [m]" in r.stderr  # brackets not eaten as markup

@@ -6,11 +6,14 @@ Before the pin (``viaopt._threads``) 1 and 2 threads wrote ``$ACC_AXIS[1]=70.7``
 
 from __future__ import annotations
 
+import pytest
 import os
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
+
+pytestmark = pytest.mark.slow  # every test here runs optimizations or subprocesses
 
 ROOT = Path(__file__).resolve().parents[1]
 PROGRAM = ROOT / "examples" / "T3.src"

@@ -14,6 +14,7 @@ LOG = ROOT.parent / "shared" / "power-data" / "ur3e-rad-dsn2022" / "L1L2.csv"
                                            ("03_topp_comparison.py", "T4: controller"),
                                            ("04_krl_round_trip.py", "round trip: byte-identical"),
                                            ("05_validate_ur3e.py", "RMS power error")])
+@pytest.mark.slow
 def test_example_script_runs(script, expect):
     if script.startswith("05") and not LOG.exists():
         pytest.skip("../shared/power-data is not beside this checkout")

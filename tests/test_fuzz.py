@@ -190,6 +190,7 @@ def _run(src: Path, raw: bytes, tmp: Path, plan: bool, robot, planner, outcomes:
             outcomes["plan: InputError"] += 1
 
 
+@pytest.mark.slow
 def test_fuzz_mutants_give_a_result_or_an_input_or_planning_error(tmp_path, kr210):
     corpus = _corpus()
     originals = {s: (s.read_bytes(), d.read_bytes() if d is not None else None) for s, d in corpus}

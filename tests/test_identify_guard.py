@@ -167,6 +167,7 @@ def test_comparison_ur5_unguarded_fit_is_negative_and_the_guarded_one_keeps_ever
     assert np.all(fc >= 0) and np.all(fv >= 0) and rb.payload.mass_kg >= 0
 
 
+@pytest.mark.slow
 def test_comparison_ur5_fitted_file_is_written_and_predicts_a_held_out_log_within_5_percent(ur5, tmp_path):
     d, info = ur5
     out = tmp_path / "ur5-fit.toml"
@@ -208,6 +209,7 @@ def test_comparison_a_gzip_log_identifies_as_the_plain_one(ur5, tmp_path):
     assert identify_log(named, UR5).power_fit.P_const_W == plain.power_fit.P_const_W
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["binary", "truncated-gzip", "binary-gzip"])
 def test_a_binary_file_is_refused_naming_it_and_what_was_expected_never_its_bytes(ur5, tmp_path, kind):
     d, _ = ur5

@@ -143,6 +143,7 @@ def test_identify_writes_a_new_robot_file_elsewhere_that_validates_on_a_held_out
     assert abs(res["logs"][0]["energy_error_percent"]) < 1.0
 
 
+@pytest.mark.slow
 def test_identify_cli_json_keeps_the_contract_fields_and_reports_the_fits(synthetic, tmp_path):
     d, _ = synthetic
     out = tmp_path / "new.toml"

@@ -53,6 +53,7 @@ def test_regression_unresolved_bas_argument_is_not_refused_as_tiny(tmp_path, cap
     assert "$VEL_AXIS set at run time" in err
 
 
+@pytest.mark.slow
 def test_regression_zero_length_motion_timed_zero_and_left_out_of_the_optimization(tmp_path, capsys):
     src = (ROOT / "examples" / "T1.src").read_text().replace("PTP {A1 0, A2 -5, A3 0, A4 0, A5 0, A6 0}",
                                                              "PTP {A1 0, A2 -5, A3 0, A4 0, A5 0, A6 0}\n"

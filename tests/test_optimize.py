@@ -10,6 +10,7 @@ from viaopt.optimize.core import MotionProblem
 from viaopt.planning import motion
 
 
+@pytest.mark.slow
 def test_energy_t1_saves_at_equal_time(kr210, paper):
     traj, _ = paper
     qa, qb = traj["T1"]
@@ -31,6 +32,7 @@ def test_never_worse_returns_initial_unchanged(kr210, paper):
     assert r.message
 
 
+@pytest.mark.slow
 def test_time_result_is_reproducible(kr210, paper):
     traj, _ = paper
     qa, qb = traj["T3"]
@@ -59,6 +61,7 @@ def test_finite_difference_step_resolves_the_gradient(kr210, paper):
     assert fwd == pytest.approx(cen, rel=0.1)
 
 
+@pytest.mark.slow
 def test_inertia_keeps_via_in_tube(kr210, paper):
     traj, _ = paper
     qa, qb = traj["T3"]
@@ -70,6 +73,7 @@ def test_inertia_keeps_via_in_tube(kr210, paper):
                                                    OptimizeOptions(objective="inertia"))._inertia0()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["T1", "T3"])
 def test_default_solver_within_1_point_of_32_start_reference(kr210, paper, name):
     """benchmarks/reference_optima.json holds the best of 32 starts (benchmarks/optimize.py --reference 32);
@@ -87,6 +91,7 @@ def test_default_solver_within_1_point_of_32_start_reference(kr210, paper, name)
     assert r.optimized.travel_time_s <= r.t_thr_s * (1 + 1e-9)
 
 
+@pytest.mark.slow
 def test_two_vias_never_worse_than_one(kr210, paper):
     traj, _ = paper
     qa, qb = traj["T3"]
@@ -117,6 +122,7 @@ def test_refined_start_inserts_a_via_on_the_longest_leg():
     assert _refined_start(qa, motion(qb), replace(res, improved=False), OptimizeOptions(n_vias=2)) == []
 
 
+@pytest.mark.slow
 def test_two_vias_start_from_the_one_via_optimum(kr210, paper):
     """K = 2 runs the continuation start (the one-via optimum plus an inserted via-point) and so
     never does worse than the one-via result; on T3 the second via-point pays (≥ 1 point more
@@ -162,6 +168,7 @@ def test_restarts_from_the_best_visited_points_pay(kr210, paper, maxiter):
     assert again.optimized.travel_time_s <= again.t_thr_s * (1 + 1e-9)
 
 
+@pytest.mark.slow
 def test_t3_energy_two_vias_save_8_percent(kr210, paper):
     """The issue's T3 minimum (8 % energy at equal time) is reached on kr210 with two via-points
     and the default solver (one via-point: about 4.9 %)."""
@@ -172,6 +179,7 @@ def test_t3_energy_two_vias_save_8_percent(kr210, paper):
     assert r.optimized.cycle_energy_J <= 0.92 * r.initial.cycle_energy_J
 
 
+@pytest.mark.slow
 def test_comparison_optimum_and_evaluations_do_not_depend_on_the_worker_processes(kr210, paper):
     """Three starts and two restarts on T1 (energy): in this process alone, and with two worker
     processes evaluating every candidate while the starts run in threads, the same optimum bit for

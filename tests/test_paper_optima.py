@@ -15,6 +15,8 @@ from viaopt.app import run_paper
 from viaopt.optimize import OptimizeOptions
 from viaopt.robot import load_robot
 
+pytestmark = pytest.mark.slow  # every test here runs optimizations or subprocesses
+
 REFERENCE = Path(__file__).parent / "data" / "paper_optima_650de16.json"
 TOLERANCE_PP = 0.1  # percentage points (the bound)
 

@@ -77,6 +77,7 @@ def test_regression_wait_sec_huge_or_infinite_is_bad_input(kr210, tmp_path):
 
 # ----------------------------------------------------------------------------- the written program is the result
 
+@pytest.mark.slow
 def test_written_program_reads_back_with_the_claimed_figures(kr210, tmp_path):
     out = tmp_path / "T1_time.src"
     r = viaopt("optimize", "examples/T1.src", "--objective", "time", "--starts", "1", "--workers", "1",
@@ -185,6 +186,7 @@ def test_optimizer_does_not_hide_planner_bugs(kr210):
     (["evaluate", "examples/T1.src", "--planner", "magic"], "--planner"),
     (["evaluate", "examples/T1.src", "--sync", "both"], "--sync"),
 ])
+@pytest.mark.slow
 def test_bad_options_exit_2_with_a_json_error_and_write_nothing(args, needle, tmp_path):
     r = viaopt(*args, "--json")
     assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
@@ -194,6 +196,7 @@ def test_bad_options_exit_2_with_a_json_error_and_write_nothing(args, needle, tm
     assert not (ROOT / "x.src").exists()
 
 
+@pytest.mark.slow
 def test_json_error_names_file_line_and_col(tmp_path):
     p = tmp_path / "bad.src"
     p.write_text("DEF bad( )\nPTP {A1 0, A2 -5\nEND\n")
@@ -222,6 +225,7 @@ def test_internal_error_exits_3_with_one_line_and_debug_anywhere(monkeypatch, ca
     assert e.value.code == 3 and "Traceback" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_in_place_refuses_a_read_only_program(tmp_path):
     p = tmp_path / "ro.src"
     p.write_text((ROOT / "examples" / "T1.src").read_text())
@@ -247,6 +251,7 @@ def test_json_never_holds_nan_or_infinity():
         {"a": None, "b": [1.0, None], "c": {"d": None}}
 
 
+@pytest.mark.slow
 def test_robots_json_has_the_robot_key():
     d = json.loads(viaopt("robots", "--json").stdout)
     ids = [r["id"] for r in d["robots"]]
@@ -255,6 +260,7 @@ def test_robots_json_has_the_robot_key():
         assert viaopt("evaluate", "examples/T1.src", "--robot", r["id"], "--json").returncode == 0
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_is_a_clear_error_within_seconds(tmp_path):
     import time
 
@@ -267,6 +273,7 @@ def test_unreachable_scheduler_is_a_clear_error_within_seconds(tmp_path):
     assert time.monotonic() - t0 < 30
 
 
+@pytest.mark.slow
 def test_progress_lines_when_piped():
     env = {**os.environ, "VIAOPT_PROGRESS_S": "0"}
     r = subprocess.run([sys.executable, "-m", "viaopt.cli", "optimize", "examples/T1.src", "--objective", "time",
@@ -287,6 +294,7 @@ def test_regression_a_failing_rename_leaves_every_target_as_it_was(tmp_path):
     assert old.read_bytes() == b"old" and not (tmp_path / "b.src").exists()
 
 
+@pytest.mark.slow
 def test_regression_report_into_the_input_program_is_refused(tmp_path):
     p = tmp_path / "T1.src"
     p.write_text((ROOT / "examples" / "T1.src").read_text())

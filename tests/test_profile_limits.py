@@ -65,6 +65,7 @@ def test_regression_denormal_overrides_reach_the_planner_as_a_planning_error(kr2
         planner.plan(kr210, HOME, [motion(TARGET, **override)])
 
 
+@pytest.mark.slow
 def test_regression_cli_denormal_acc_axis_exits_2_without_traceback(tmp_path):
     src = tmp_path / "r.src"
     src.write_text("DEF r( )\nPTP {A1 0, A2 -90, A3 90, A4 0, A5 0, A6 0}\n$ACC_AXIS[1]=4.9E-324\n"

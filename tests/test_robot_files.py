@@ -257,6 +257,7 @@ def test_property_a_read_quantity_is_a_usable_si_number_or_an_error(value, key, 
     assert (si == 0.0 and zero) or (sys.float_info.min <= si and lo * scale * (1 - 1e-15) <= si <= hi * scale * (1 + 1e-15))
 
 
+@pytest.mark.slow
 def test_regression_robot_file_errors_exit_2_in_every_command_nothing_written(tmp_path):
     import json
     import subprocess

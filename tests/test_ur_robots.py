@@ -73,6 +73,7 @@ def test_rtde_reader_on_real_ur3e_logs():
     assert not is_rtde(ROOT / "examples" / "T1.src")
 
 
+@pytest.mark.slow
 @needs_logs
 def test_validate_on_real_ur3e_log_finite_error_and_plot(tmp_path):
     f = LOGS[1]
@@ -144,6 +145,7 @@ def test_copper_losses_option_adds_i2r():
                                np.sum(R * (tau / kt) ** 2, axis=1), rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_identify_friction_cli_on_a_csv_trace_with_text_columns(tmp_path):
     r = load_robot(robot_file=UR3E)
     t = np.linspace(0, 4, 800)
@@ -189,6 +191,7 @@ def test_regression_write_friction_creates_a_missing_file_with_a_valid_urdf_path
         write_friction(tmp_path / "none.toml", fits)
 
 
+@pytest.mark.slow
 @needs_logs
 def test_regression_validate_with_the_wrong_robot_is_bad_input(tmp_path):
     f = LOGS[1]

@@ -1,5 +1,6 @@
 """validate: a recorded trajectory through the model against measured power."""
 
+import pytest
 import json
 import subprocess
 import sys
@@ -40,6 +41,7 @@ def test_validate_recovers_own_model_and_detects_a_wrong_one(kr210, paper, tmp_p
     assert abs(bad.energy_error_percent) > 5 * abs(good.energy_error_percent)
 
 
+@pytest.mark.slow
 def test_validate_cli_json_and_plot(kr210, paper, tmp_path):
     traj, _ = paper
     qa, qb = traj["T3"]
