@@ -400,7 +400,8 @@ def report_files(d: dict, robot, result_path, out, figures=None) -> dict:
     insertions are evaluated again with the planner named in it, and drawn."""
     from ..krl import render
     from ..planning.select import planner_from_name
-    from ..report.html import figure_pngs, render_report
+    from ..report.document import render_report
+    from ..report.html import figure_pngs
     from .figures import motion_figures
     from .program import load_program
 
@@ -440,7 +441,8 @@ def output_files(res: ProgramOptimization, d: dict, program, out, in_place: bool
             files[target.with_suffix(Path(krl.dat.path).suffix)] = krl.dat.data
     if report is not None or figures is not None:
         from ..krl import render
-        from ..report.html import figure_pngs, render_report
+        from ..report.document import render_report
+        from ..report.html import figure_pngs
         from .figures import motion_figures
 
         counts = {i.motion_index + 1: len(np.atleast_2d(i.via_rad)) for i in res.insertions}

@@ -291,11 +291,3 @@ def figure_pngs(motions: list[MotionFigures]) -> dict[str, bytes]:
             plt.close(fig)
             out[f"motion{m.index + 1}_{name}.png"] = buf.getvalue()
     return out
-
-
-def render_report(title: str, summary: dict, motions: list[MotionFigures], krl_before: str, krl_after: str,
-                  notes: list[str] = ()) -> str:
-    """The report as one HTML string (:func:`viaopt.report.document.render_report`)."""
-    from .document import render_report as render
-
-    return render(title, summary, motions, krl_before, krl_after, notes)
