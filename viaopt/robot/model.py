@@ -73,11 +73,11 @@ class Axis:
         At least one set; several are interpolated by motor temperature.
     min_rad, max_rad : float
         Software position limits [rad].
-    max_velocity : float
+    max_velocity_rad_s : float
         Machine-data maximum joint velocity (100 % ``$VEL_AXIS``) [rad/s].
-    max_acceleration : float
+    max_acceleration_rad_s2 : float
         Machine-data maximum joint acceleration (100 % ``$ACC_AXIS``) [rad/s²].
-    max_jerk : float
+    max_jerk_rad_s3 : float
         Machine-data jerk limit [rad/s³].
     torque_constant_Nm_per_A, winding_resistance_ohm : float
         Motor torque constant [N·m/A] and effective winding resistance [Ω] (``P_cu = R I²`` with
@@ -95,9 +95,9 @@ class Axis:
     friction: tuple[FrictionSet, ...]
     min_rad: float
     max_rad: float
-    max_velocity: float
-    max_acceleration: float
-    max_jerk: float
+    max_velocity_rad_s: float
+    max_acceleration_rad_s2: float
+    max_jerk_rad_s3: float
     torque_constant_Nm_per_A: float = 0.0
     winding_resistance_ohm: float = 0.0
 
@@ -326,17 +326,17 @@ class Robot:
     @cached_property
     def v_max(self) -> np.ndarray:
         """Machine-data joint velocities (100 %), shape (n,) [rad/s]."""
-        return self._arr("max_velocity")
+        return self._arr("max_velocity_rad_s")
 
     @cached_property
     def a_max(self) -> np.ndarray:
         """Machine-data joint accelerations (100 %), shape (n,) [rad/s²]."""
-        return self._arr("max_acceleration")
+        return self._arr("max_acceleration_rad_s2")
 
     @cached_property
     def j_max(self) -> np.ndarray:
         """Jerk limits, shape (n,) [rad/s³]."""
-        return self._arr("max_jerk")
+        return self._arr("max_jerk_rad_s3")
 
     def friction(self, temperature_C: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Coulomb [N·m] and viscous [N·m·s/rad] motor-side coefficients, shapes (n,)."""
@@ -970,9 +970,9 @@ def _read_axis(a: _Reader, araw: dict, i: int, model, urdf: Path, seen: set[str]
         max_motor_torque_Nm=_q(a, "max_motor_torque_Nm", what=f"{aname} max_motor_torque"),
         max_gear_torque_Nm=_q(a, "max_gear_torque_Nm", what=f"{aname} max_gear_torque"),
         friction=tuple(fr), min_rad=lo, max_rad=hi,
-        max_velocity=_q(a, "max_velocity_deg_s", what=f"{aname} max_velocity", deg=True),
-        max_acceleration=_q(a, "max_acceleration_deg_s2", what=f"{aname} max_acceleration", deg=True),
-        max_jerk=_q(a, "max_jerk_deg_s3", what=f"{aname} max_jerk", deg=True),
+        max_velocity_rad_s=_q(a, "max_velocity_deg_s", what=f"{aname} max_velocity", deg=True),
+        max_acceleration_rad_s2=_q(a, "max_acceleration_deg_s2", what=f"{aname} max_acceleration", deg=True),
+        max_jerk_rad_s3=_q(a, "max_jerk_deg_s3", what=f"{aname} max_jerk", deg=True),
         torque_constant_Nm_per_A=_q(a, "torque_constant_Nm_per_A", 0.0, what=f"{aname} torque constant",
                                     zero=True),
         winding_resistance_ohm=_q(a, "winding_resistance_ohm", 0.0, what=f"{aname} winding resistance",
