@@ -54,12 +54,11 @@ def recorded_calls() -> dict:
     torque adaptation, planned and evaluated on a robot with a counterbalance; brent on a cubic)."""
     from viaopt.energy import evaluate_trajectory
     from viaopt.planning import ControllerPlanner, motion
-    from viaopt.planning import controller as ctl
     from viaopt.robot import load_robot
 
     rec = _Recorder(KERNELS)
-    saved = _native.kernels, ctl._kernels
-    _native.kernels = ctl._kernels = rec
+    saved = _native.kernels
+    _native.kernels = rec
     try:
         for name in ("kr210", "kr16"):
             robot = load_robot(name)
@@ -71,7 +70,7 @@ def recorded_calls() -> dict:
             evaluate_trajectory(robot, plan.trajectory, dt=0.004)
             plan.trajectory.at(np.linspace(0.0, plan.duration, 7))
     finally:
-        _native.kernels, ctl._kernels = saved
+        _native.kernels = saved
     calls = dict(rec.calls)
     # superpose (the blend's reference path calls it; the planner the kernels that contain it), on the
     # recorded blends' chains

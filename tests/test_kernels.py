@@ -22,7 +22,7 @@ from viaopt.planning.profiles import Profile, double_s
 from viaopt.robot import dynamics as dyn
 from viaopt.robot import load_robot
 
-KERNELS = ctl._kernels
+KERNELS = _native.kernels
 #: The compiled kernels' tests skip where there are none, saying why (not built: no C compiler at install;
 #: or switched off: VIAOPT_KERNELS=0); the root finder's Python twin is tested either way.
 needs_kernels = pytest.mark.skipif(KERNELS is None, reason=str(_native.absent))
@@ -50,12 +50,9 @@ class _Spy:
 
 @pytest.fixture
 def spy(monkeypatch):
-    """The kernels behind a counting spy, wherever they are looked up."""
-    from viaopt import _native
-
+    """The kernels behind a counting spy (viaopt._native, the one place they are looked up)."""
     s = _Spy(KERNELS)
     monkeypatch.setattr(_native, "kernels", s)
-    monkeypatch.setattr(ctl, "_kernels", s)
     return s
 
 
@@ -63,7 +60,7 @@ def spy(monkeypatch):
 def test_comparison_kernels_are_built():
     """The install compiles them (pyproject's ext-modules): every other test here compares them."""
     assert KERNELS is not None, "viaopt._kernels is missing: reinstall with a C compiler (make test does)"
-    assert ctl.kernels_enabled()
+    assert _native.enabled()
 
 
 def _random_chains(robot, paper, seed, per_trajectory=2):
@@ -108,19 +105,16 @@ def test_comparison_compiled_blend_kinematics_against_numpy_bit_for_bit(paper, r
     rng = np.random.default_rng(5)
     sampled = 0
     for c in checks:
-        assert c.chain is not None
         lo = min(sg.t0 for sg in c.moving)
         starts = np.concatenate([np.linspace(lo, c.t_hi + 0.01, 9), [c.t_hi]])
         t = np.concatenate([rng.uniform(lo - 0.1, c.t_hi + 0.2, 300), c.ev, [lo, c.t_hi]])
         u = rng.choice(starts, t.size)
         compiled = c._kinematics(t, u), c.kinematic(starts), c.samples(starts)
         got_violation = [c.violation(compiled[2], j) for j in range(starts.size)]
-        chain, c.chain = c.chain, None
-        try:
-            reference = c._kinematics(t, u), c.kinematic(starts), c.samples(starts)
-            ref_violation = [c.violation(reference[2], j) for j in range(starts.size)]
-        finally:
-            c.chain = chain
+        monkeypatch.setattr(_native, "kernels", None)
+        reference = c._kinematics(t, u), c.kinematic(starts), c.samples(starts)
+        ref_violation = [c.violation(reference[2], j) for j in range(starts.size)]
+        monkeypatch.setattr(_native, "kernels", KERNELS)
         for got, ref in zip(compiled[0], reference[0]):
             np.testing.assert_array_equal(got, ref)
         np.testing.assert_array_equal(compiled[1], reference[1])
@@ -152,11 +146,11 @@ def test_comparison_compiled_line_ratio_against_numpy(paper, robot_name, monkeyp
         coeffs = dyn.line_coefficients(robot, qa, dq)
         for temperature in (None, 60.0):
             got = ctl._LineRatio(robot, dq, coeffs, V, A, J, 12, 40, temperature)
-            monkeypatch.setattr(ctl, "_kernels", None)
+            monkeypatch.setattr(_native, "kernels", None)
             ref = ctl._LineRatio(robot, dq, coeffs, V, A, J, 12, 40, temperature)
             kappas, lams = (1.0, 0.6, 0.2, 1e-3, 5.0), (1.0, 1.2, 3.0, 50.0)
             expected = [ref.acc(k) for k in kappas] + [ref.time(lam) for lam in lams]
-            monkeypatch.setattr(ctl, "_kernels", KERNELS)
+            monkeypatch.setattr(_native, "kernels", KERNELS)
             found = [got.acc(k) for k in kappas] + [got.time(lam) for lam in lams]
             for (r, ax), (r_ref, ax_ref) in zip(found, expected):
                 assert r == pytest.approx(r_ref, rel=1e-12)
@@ -184,9 +178,9 @@ def test_comparison_compiled_line_table_against_numpy_bit_for_bit(paper, robot_n
                 before = spy.answers.get("line_table", 0)
                 got = ctl._LineRatio(robot, dq, got_c, 1.0, 1.0, 1.0, 4, 8, temperature)
                 assert spy.answers["line_table"] == before + 1  # the compiled call built it (and the coefficients)
-                monkeypatch.setattr(ctl, "_kernels", None)
+                monkeypatch.setattr(_native, "kernels", None)
                 ref = ctl._LineRatio(robot, dq, ref_c, 1.0, 1.0, 1.0, 4, 8, temperature)
-                monkeypatch.setattr(ctl, "_kernels", spy)
+                monkeypatch.setattr(_native, "kernels", spy)
                 assert "_C" in got_c.__dict__
                 np.testing.assert_array_equal(got_c._C, ref_c._poly())
                 for x, y in ((got.table, ref.table), (got.coulomb, ref.coulomb), (got.omega_s, ref.omega_s)):
@@ -198,7 +192,7 @@ def test_comparison_compiled_line_table_against_numpy_bit_for_bit(paper, robot_n
     coeffs = dyn.line_coefficients(robot, qa, dq)
     s = np.concatenate([[0.0, 0.01], np.linspace(0.02, 1.0, coeffs.s.size - 2)])
     uneven = dyn.LineCoefficients(s=s, A=coeffs.A, B=coeffs.B, G=coeffs.G, dq=coeffs.dq)
-    u, jm, fc, fv, smoothing, tmax, gmax = ctl._axis_arrays(robot, dq.size, *robot.friction(None))
+    u, jm, fc, fv, smoothing, tmax, gmax = _native.drive_arrays(robot, dq.size, *robot.friction(None))
     K, n = s.size, dq.size
     assert KERNELS.line_table(coeffs.A, coeffs.B, coeffs.G, s, K, n, gmax, u, tmax, jm, fc, fv, dq, smoothing,
                               np.empty((K - 1, 4, 3 * n)), np.empty((K - 1, 16, 2 * n)), np.empty(n),
@@ -216,9 +210,9 @@ def test_comparison_plans_with_and_without_kernels(paper, robot_name, monkeypatc
     robot = load_robot(robot_name)
     for start, motions in _random_chains(robot, paper, 4):
         a = ControllerPlanner().plan(robot, start, motions)
-        monkeypatch.setattr(ctl, "_kernels", None)
+        monkeypatch.setattr(_native, "kernels", None)
         b = ControllerPlanner().plan(robot, start, motions)
-        monkeypatch.setattr(ctl, "_kernels", KERNELS)
+        monkeypatch.setattr(_native, "kernels", KERNELS)
         assert a.duration == pytest.approx(b.duration, abs=5e-6)
         for x, y in zip(a.motions, b.motions):
             assert (x.adaptation, x.limiting_axis) == (y.adaptation, y.limiting_axis)
@@ -277,11 +271,11 @@ def test_comparison_compiled_trajectory_samples_against_numpy_bit_for_bit(paper,
         for t in (tr.sample_times(0.004), np.sort(rng.uniform(-0.5, tr.duration + 0.5, 300)),
                   rng.uniform(0.0, tr.duration, 50)):
             before = spy.calls.get("chain_samples", 0)
-            got = tr._evaluate(np.sort(t), jerk=False)
+            got = _native.chain_samples(tr, np.sort(t))
             got_at = tr.at(t)
             assert spy.calls["chain_samples"] == before + 2
             monkeypatch.setattr(_native, "kernels", None)
-            ref = tr._evaluate(np.sort(t), jerk=False)
+            ref = _native.chain_samples(tr, np.sort(t))
             ref_at = tr.at(t)
             monkeypatch.setattr(_native, "kernels", spy)
             for x, y in zip(got[:3] + got_at, ref[:3] + ref_at):
@@ -304,7 +298,7 @@ def test_comparison_compiled_trajectory_samples_against_numpy_bit_for_bit(paper,
 
 
 @needs_kernels
-def test_comparison_compiled_adaptation_roots_against_python_twin_bit_for_bit(paper):
+def test_comparison_compiled_adaptation_roots_against_python_twin_bit_for_bit(paper, monkeypatch):
     """The segments' torque adaptation with its roots found by the compiled root finder on the compiled
     ratio in one call (line_root) and by its Python twin (controller._brent) calling the ratio from Python:
     the same acceleration scales, time stretches, ratios and profiles, bit for bit, for both kinds of
@@ -319,14 +313,14 @@ def test_comparison_compiled_adaptation_roots_against_python_twin_bit_for_bit(pa
             if k % 2:
                 qb = 0.5 * (qa + qb)
             vel, acc = float(rng.uniform(30, 100)), float(rng.uniform(50, 100))
-            compiled, reference = ControllerPlanner(), ControllerPlanner()
-            reference._compiled_roots = False
             outs = []
-            for planner in (compiled, reference):
+            for line_root in (_native.line_root, _native.line_root_python):  # compiled, the reference
+                monkeypatch.setattr(_native, "line_root", line_root)
                 try:
-                    outs.append(planner.plan_segment(robot, qa, qb, vel, acc))
+                    outs.append(ControllerPlanner().plan_segment(robot, qa, qb, vel, acc))
                 except Exception as exc:  # a static overload: both must refuse alike
                     outs.append(repr(exc))
+            monkeypatch.undo()
             a, b = outs
             assert [x for x in (a, b) if isinstance(x, str)] in ([], [a, a])  # both planned, or both refused alike
             if isinstance(a, str):
@@ -612,12 +606,12 @@ def test_comparison_adaptation_roots_against_scipy_brentq(paper, monkeypatch):
             vel, acc = float(rng.uniform(30, 100)), float(rng.uniform(50, 100))
             ours = ControllerPlanner()
             theirs = ControllerPlanner()
-            theirs._compiled_roots = False
             try:
                 a = ours.plan_segment(robot, qa, qb, vel, acc)
             except Exception as exc:  # a static overload: SciPy's roots must refuse it alike
                 a = repr(exc)
             with monkeypatch.context() as m:
+                m.setattr(_native, "line_root", _native.line_root_python)  # _brent on the ratio's methods
                 m.setattr(ctl, "_brent", lambda f, lo, hi, xtol, rtol, maxiter:
                           brentq(f, lo, hi, xtol=xtol, rtol=rtol, maxiter=maxiter))
                 try:

@@ -119,56 +119,13 @@ def grid_energy(t, p_dc, params: EnergyParams, phase=None) -> EnergyResult:
     h = np.diff(t)
     if np.any(h < 0):
         raise ValueError("sample times must be non-decreasing")
-    eta = params.recuperation_efficiency
-    kern = _native.kernels
-    compiled = kern is not None and not params.dc_capacitance_F > 0 and t.size > 0
-    if compiled:  # the integrand and the powers in one pass (bit for bit the NumPy lines below)
-        N = t.size
-        e_int, e_r, e_rec = np.empty(N - 1), np.empty(N - 1), np.empty(N - 1)
-        p_grid, p_r = np.empty(N), np.empty(N)
-        kern.grid_parts(np.ascontiguousarray(t), np.ascontiguousarray(p_dc), N, float(params.P_l_DC_W), float(eta), float(params.P_gen_W),
-                        e_int, e_r, e_rec, p_grid, p_r)
-    else:
-        x = p_dc + params.P_l_DC_W
-        pos, neg = _parts(x[:-1], x[1:], h)
-    if phase is None:
-        idle = hold = None
-    else:  # a text array compares in numpy, any other (labels as objects) element by element
-        ph = np.asarray(phase)
-        if ph.dtype.kind != "U":
-            ph = np.asarray(phase, dtype=object)
-        idle, hold = ph == PHASE_TEXT[IDLE], ph == PHASE_TEXT[HOLD]
-        idle = idle if idle.any() else None
-        hold = hold if hold.any() else None
+    idle, hold = _phase_masks(phase)
     idle_iv = np.zeros(h.shape, dtype=bool) if idle is None else idle[:-1] & idle[1:]
     hold_iv = np.zeros(h.shape, dtype=bool) if hold is None else hold[:-1] & hold[1:]
-
-    stored_end = 0.0
-    if params.dc_capacitance_F > 0:  # (never compiled)
-        cap = 0.5 * params.dc_capacitance_F * (params.dc_voltage_max_V**2 - params.dc_voltage_V**2)
-        # process in time order; an interval with a sign change is split in its two parts
-        pos = pos.copy()
-        neg = neg.copy()
-        first_neg = x[:-1] < x[1:]  # rising: the negative part comes first
-        stored = 0.0
-        for k in np.flatnonzero(~idle_iv):
-            order = ("neg", "pos") if first_neg[k] else ("pos", "neg")
-            for part in order:
-                if part == "neg" and neg[k] < 0:
-                    take = min(-neg[k], cap - stored)
-                    stored += take
-                    neg[k] += take
-                elif part == "pos" and pos[k] > 0:
-                    use = min(pos[k], stored)
-                    stored -= use
-                    pos[k] -= use
-        stored_end = stored
-
-    if not compiled:
-        e_int = pos + eta * neg + params.P_gen_W * h
-        e_r = -(1 - eta) * neg
-        e_rec = -eta * neg
-        p_grid, p_r = grid_power(p_dc, params)
+    if params.dc_capacitance_F > 0:
+        e_int, e_r, e_rec, p_grid, p_r, stored_end = _with_capacitor(p_dc, h, params, idle_iv)
+    else:
+        (e_int, e_r, e_rec, p_grid, p_r), stored_end = _native.grid_parts(t, p_dc, h, params), 0.0
     if idle is not None:
         e_int = np.where(idle_iv, params.P_idle_W * h, e_int)
         e_r = np.where(idle_iv, 0.0, e_r)
@@ -185,6 +142,49 @@ def grid_energy(t, p_dc, params: EnergyParams, phase=None) -> EnergyResult:
     return EnergyResult(
         E_grid_J=E_grid, E_resistor_J=float(e_r.sum()), E_recuperated_J=float(e_rec.sum()),
         E_stored_end_J=float(stored_end), E_by_phase_J=by_phase, t=t, p_dc=p_dc, p_grid=p_grid, p_r=p_r)
+
+
+def _phase_masks(phase) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The IDLE and HOLD samples of ``phase`` (N,) as bool arrays, each None where there is none."""
+    if phase is None:
+        return None, None
+    ph = np.asarray(phase)  # a text array compares in numpy, any other (labels as objects) element by element
+    if ph.dtype.kind != "U":
+        ph = np.asarray(phase, dtype=object)
+    idle, hold = ph == PHASE_TEXT[IDLE], ph == PHASE_TEXT[HOLD]
+    return (idle if idle.any() else None), (hold if hold.any() else None)
+
+
+def _integrand(pos: np.ndarray, neg: np.ndarray, h: np.ndarray, params: EnergyParams):
+    """The grid energy, the brake resistor's and the recuperated energy per interval [J] from the
+    intervals' positive and negative parts ``pos``, ``neg`` of ∫x dt (:func:`_parts`) and lengths h [s]."""
+    eta = params.recuperation_efficiency
+    return pos + eta * neg + params.P_gen_W * h, -(1 - eta) * neg, -eta * neg
+
+
+def _with_capacitor(p_dc: np.ndarray, h: np.ndarray, params: EnergyParams, idle_iv: np.ndarray):
+    """:func:`grid_energy`'s integrand and powers with the DC-link capacitor option, and the energy left
+    in the capacitor at the end: intervals in time order, one with a sign change split in its two parts;
+    excess energy stored up to ``½ C (U_max² − U_0²)`` and given back to the next motoring phase."""
+    x = p_dc + params.P_l_DC_W
+    pos, neg = _parts(x[:-1], x[1:], h)
+    cap = 0.5 * params.dc_capacitance_F * (params.dc_voltage_max_V**2 - params.dc_voltage_V**2)
+    pos = pos.copy()
+    neg = neg.copy()
+    first_neg = x[:-1] < x[1:]  # rising: the negative part comes first
+    stored = 0.0
+    for k in np.flatnonzero(~idle_iv):
+        order = ("neg", "pos") if first_neg[k] else ("pos", "neg")
+        for part in order:
+            if part == "neg" and neg[k] < 0:
+                take = min(-neg[k], cap - stored)
+                stored += take
+                neg[k] += take
+            elif part == "pos" and pos[k] > 0:
+                use = min(pos[k], stored)
+                stored -= use
+                pos[k] -= use
+    return (*_integrand(pos, neg, h, params), *grid_power(p_dc, params), stored)
 
 
 def cycle_energy(energy_J: float, travel_time_s: float, t_thr_s: float | None, P_hold_W: float) -> float:

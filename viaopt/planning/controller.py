@@ -37,14 +37,16 @@
 Travel time and torques are continuous in targets and overrides: closed-form profiles,
 root finding to 1e-12 (1e-6 of the blend's range for a blend start), and phase-locked samples.
 
-The inner loops run compiled where ``viaopt/_kernels.c`` was built (:mod:`viaopt._native`); the
-NumPy code beside each call is their reference and fallback (:func:`kernels_enabled`).
+The inner loops (the blend's superposition, kinematic check, torque samples and peaks; a segment's
+torque ratio and the adaptation's roots on it) are calls of :mod:`viaopt._native`, which runs them
+compiled where ``viaopt/_kernels.c`` was built and holds their NumPy fallbacks.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Sequence
 
 import numpy as np
@@ -68,17 +70,6 @@ from .trajectory import (
 )
 
 _EPS_DQ = 1e-9  # rad: axes moving less than this do not constrain the profile
-
-
-def kernels_enabled() -> bool:
-    """Whether the planner runs its compiled inner loops (``viaopt._kernels``, built at install
-    where a C compiler is found; ``VIAOPT_KERNELS=0`` in the environment turns them off).  Without them it
-    runs the NumPy twins: the same plans, bit for bit in the blend's kinematics and torque samples, up to
-    rounding in the torque ratios (a sum order, the C library's tanh), a few times slower."""
-    return _kernels is not None
-
-
-_kernels = _native.kernels  # the compiled inner loops (their NumPy twins below are the reference and the fallback)
 
 
 @dataclass(frozen=True)
@@ -172,10 +163,6 @@ class ControllerPlanner:
     #: The same for the torque crossing, whose trial starts cost RNEA over their samples (fewer points a pass:
     #: over the optimizer's T1 candidates 2 levels check about a quarter fewer samples than 3).
     _torque_bisection_levels = 2
-    #: The adaptation's roots found in C, the root finder and the function it solves compiled in one call
-    #: (:meth:`_LineRatio.root`; bit for bit the roots of :func:`_brent`, its Python twin, on the compiled
-    #: ratio; False: the latter, the comparison tests' reference).
-    _compiled_roots = True
     #: Find the kinematic limits' crossing first (exact check, no torques), then check the torques at it
     #: and at the scan's starts above it (False: every bisection step checks the torques too; the
     #: reference of the comparison tests).
@@ -291,8 +278,7 @@ class ControllerPlanner:
                 f"axis A{i + 1}: static torque {static.max():.0%} of its limit at s = {coeffs.s[k]:.2f} "
                 f"of the motion from {np.round(np.degrees(q_a), 2).tolist()} deg: payload too heavy for this pose")
 
-        roots = (lambda lo, hi: fast.root("acc", lo, hi, target), lambda lo, hi: fast.root("time", lo, hi, target)) \
-            if _kernels is not None and self._compiled_roots else (None, None)
+        roots = (lambda lo, hi: fast.root("acc", lo, hi, target), lambda lo, hi: fast.root("time", lo, hi, target))
         how, prof, kappa, lam = _adapt(base, lambda kappa: double_s(1.0, V, A * kappa, J),
                                        lambda kappa: fast.acc(kappa)[0] - target,
                                        lambda lam: fast.time(lam)[0] - target, ax1, *roots)
@@ -505,10 +491,6 @@ class ControllerPlanner:
                           extra={"segments": plans})
 
 
-#: Extra torque samples after an axis' velocity reversal in a blend [s] (Coulomb friction flips there).
-_FLIP_OFFSETS_S = np.array([0.0, 5e-4, 1e-3, 2e-3, 3e-3, 5e-3, 8e-3])
-
-
 def _bisect(signs, bad: float, good: float, xtol: float, levels_per_pass: int = 1) -> float:
     """The admissible end of a bracket [bad, good] (either order), bisected below ``xtol``: the
     reference search of the comparison tests (the planner itself uses :func:`_refine`).
@@ -687,7 +669,7 @@ class _BlendCheck:
     the start), the phase boundaries, the acceleration zeros (velocity peaks) and, after an axis'
     velocity reversal, a few samples where Coulomb friction flips.  The torque ratio over
     ``torque_target`` is refined by the parabola through its worst sample and its neighbours
-    (:func:`_group_peaks`), except where the worst sample is a phase boundary (a kink, where the
+    (:func:`viaopt._native._group_peaks`), except where the worst sample is a phase boundary (a kink, where the
     parabola would overshoot; the sample is taken as it is, so a peak just beside a boundary, between
     samples, can be underestimated, as a sampled check can).  The full violation of a start is the
     larger of the kinematic one and the torque peak minus 1.
@@ -701,120 +683,32 @@ class _BlendCheck:
         self.temperature_C, self.spacing = temperature_C, spacing
         self.ev = np.concatenate([sg.t0 + sg.profile.boundaries for sg in moving])
         self.ev_next = np.ascontiguousarray(np.asarray(prof.boundaries)[1:])  # its own start is u itself
-        self.chain = _chain(q0, moving, dq, prof) if _kernels is not None else None
+
+    @cached_property
+    def chain(self) -> tuple:
+        """The superposition as the kernels take it (:func:`_chain`)."""
+        return _chain(self.q0, self.moving, self.dq, self.prof)
 
     def _kinematics(self, t: np.ndarray, u: np.ndarray, position: bool = True):
         """q, qd, qdd (N, n) of the blend at times t (N,) [s], the next segment started at u (N,) [s]
-        (q None unless ``position``)."""
-        n = self.q0.size
-        if self.chain is not None:
-            t = np.ascontiguousarray(t, dtype=float)
-            N = t.size
-            q = np.empty((N, n)) if position else None
-            qd, qdd = np.empty((N, n)), np.empty((N, n))
-            _kernels.superpose(*self.chain, N, t, np.ascontiguousarray(u, dtype=float), q, qd, qdd)
-            return q, qd, qdd
-        q = np.broadcast_to(self.q0, (t.size, n)).copy() if position else None
-        qd = np.zeros((t.size, n))
-        qdd = np.zeros((t.size, n))
-        for dq, pr, local in [(sg.dq, sg.profile, t - sg.t0) for sg in self.moving] + [(self.dq, self.prof, t - u)]:
-            sp, sv, sa, _ = pr.at(local)
-            if sv.ndim == 1:
-                sp, sv, sa = sp[:, None], sv[:, None], sa[:, None]
-            if position:
-                q += sp * dq
-            qd += sv * dq
-            qdd += sa * dq
-        return q, qd, qdd
+        (q None unless ``position``; :func:`viaopt._native.superpose`)."""
+        return _native.superpose(self, t, u, position)
 
     def kinematic(self, starts) -> np.ndarray:
-        """Exact kinematic violation (J,) for trial starts (J,) [s] (−1 for an empty window)."""
-        u = np.atleast_1d(np.asarray(starts, dtype=float))
-        J, t_hi = u.size, self.t_hi
-        if self.chain is not None:
-            out = np.empty(J)
-            _kernels.blend_kinematic(*self.chain, self.ev, self.ev_next, np.ascontiguousarray(u), t_hi, self.vlim,
-                                     self.alim, self.margin, out)
-            return out
-        # the window's corners: its ends and every phase boundary (clipped into it: repeats are harmless)
-        T = np.concatenate([u[:, None], np.broadcast_to(self.ev, (J, self.ev.size)),
-                            u[:, None] + self.ev_next[None, :], np.full((J, 1), t_hi)], axis=1)
-        np.clip(T, u[:, None], t_hi, out=T)
-        T.sort(axis=1)
-        K = T.shape[1]
-        _, qd, qdd = self._kinematics(T.ravel(), np.repeat(u, K), position=False)
-        n = qd.shape[1]
-        qd, qdd = qd.reshape(J, K, n), qdd.reshape(J, K, n)
-        a0, a1 = qdd[:, :-1], qdd[:, 1:]
-        cross = a0 * a1 < 0.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tau = (T[:, 1:] - T[:, :-1])[:, :, None] * a0 / (a0 - a1)
-        v_in = np.where(cross, np.abs(qd[:, :-1] + 0.5 * a0 * tau), 0.0)
-        m = np.maximum((np.abs(qd) / self.vlim).max(axis=(1, 2)), (v_in / self.vlim).max(axis=(1, 2)))
-        if self.alim is not None:
-            m = np.maximum(m, (np.abs(qdd) / self.alim).max(axis=(1, 2)))
-        return np.where(u < t_hi, m / self.margin - 1.0, -1.0)
+        """Exact kinematic violation (J,) for trial starts (J,) [s] (−1 for an empty window;
+        :func:`viaopt._native.blend_kinematic`)."""
+        return _native.blend_kinematic(self, np.atleast_1d(np.asarray(starts, dtype=float)))
 
     def samples(self, starts, kinematic=None) -> _BlendSamples:
         """The exact kinematic check for trial starts (J,) [s] (or its values ``kinematic`` (J,) where
         the caller has them), and the torque samples of those whose kinematic limits hold (none without
         a torque target)."""
         u = np.atleast_1d(np.asarray(starts, dtype=float))
-        J, t_hi, ev = u.size, self.t_hi, self.ev
+        J, t_hi = u.size, self.t_hi
         kin = self.kinematic(u) if kinematic is None else np.asarray(kinematic, dtype=float)
         sampled = (kin <= 0.0) & (u < t_hi) if self.target is not None else np.zeros(J, bool)
-        if self.chain is not None:
-            N, *bufs = _kernels.blend_samples(*self.chain, ev, self.ev_next, np.ascontiguousarray(u),
-                                              np.ascontiguousarray(sampled), t_hi, self.spacing)
-            n = self.q0.size
-            t, g, corner, q, qd, qdd, first, stop = (
-                np.frombuffer(b, dtype=dt).reshape(shape) for b, dt, shape in zip(
-                    bufs, (float, np.int64, bool, float, float, float, np.int64, np.int64),
-                    ((N,), (N,), (N,), (N, n), (N, n), (N, n), (J,), (J,))))
-            return _BlendSamples(t=t, q=q, qd=qd, qdd=qdd, corner=corner, first=first, stop=stop, kinematic=kin,
-                                 full={})
-        n_grid = np.where(sampled, np.floor((t_hi - u) / self.spacing * (1.0 - 1e-12)).astype(int) + 1, 0)
-        grid = t_hi - self.spacing * np.arange(int(n_grid.max()))
-        ev_next = u[:, None] + self.ev_next[None, :]
-        live = sampled[:, None]
-        parts = [  # (times (J, k), mask)
-            (u[:, None], live),
-            (np.broadcast_to(grid, (J, grid.size)), np.arange(grid.size)[None, :] < n_grid[:, None]),
-            (np.broadcast_to(ev, (J, ev.size)), live & (ev[None, :] > u[:, None]) & (ev[None, :] < t_hi)),
-            (ev_next, live & (ev_next > u[:, None]) & (ev_next < t_hi))]
-        col = np.arange(J)[:, None]
-        t = np.concatenate([pt[mk] for pt, mk in parts])
-        g = np.concatenate([np.broadcast_to(col, pt.shape)[mk] for pt, mk in parts])
-        # phase boundaries (the start is the next profile's first) are corners of the torque curve
-        corner = np.concatenate([np.full(int(mk.sum()), k != 1) for k, (_, mk) in enumerate(parts)])
-        order = np.lexsort((t, g))
-        t, g, corner = t[order], g[order], corner[order]
-        q, qd, qdd = self._kinematics(t, u[g])
-        # extra torque samples: where an axis' acceleration crosses zero (its velocity peaks; the
-        # acceleration is linear between these samples, so the zero is exact) and just after a
-        # velocity reversal (Coulomb flips)
-        same = (g[1:] == g[:-1])[:, None]
-
-        def crossings(y):
-            k, i = np.nonzero((np.sign(y[1:]) * np.sign(y[:-1]) < 0) & same)
-            return t[k] + (t[k + 1] - t[k]) * y[k, i] / (y[k, i] - y[k + 1, i]), g[k]
-
-        tv, gv = crossings(qd)
-        ta, ga = crossings(qdd)
-        te = np.concatenate([ta, (tv[:, None] + _FLIP_OFFSETS_S[None, :]).ravel()])
-        ge = np.concatenate([ga, np.repeat(gv, _FLIP_OFFSETS_S.size)])
-        keep = (te > u[ge]) & (te < t_hi)
-        if keep.any():
-            te, ge = te[keep], ge[keep]
-            qe, qde, qdde = self._kinematics(te, u[ge])
-            order = np.lexsort((np.concatenate([t, te]), np.concatenate([g, ge])))
-            t, g = np.concatenate([t, te])[order], np.concatenate([g, ge])[order]
-            corner = np.concatenate([corner, np.zeros(te.size, bool)])[order]
-            q, qd, qdd = (np.concatenate([x, y])[order] for x, y in ((q, qe), (qd, qde), (qdd, qdde)))
-        first = np.searchsorted(g, np.arange(J), side="left")
-        stop = np.searchsorted(g, np.arange(J), side="right")
-        return _BlendSamples(t=t, q=q, qd=qd, qdd=qdd, corner=corner, first=first, stop=stop, kinematic=kin,
-                             full={})
+        t, q, qd, qdd, corner, first, stop = _native.blend_samples(self, u, sampled)
+        return _BlendSamples(t=t, q=q, qd=qd, qdd=qdd, corner=corner, first=first, stop=stop, kinematic=kin, full={})
 
     def violation(self, smp: _BlendSamples, j: int) -> float:
         """The violation of trial start j of ``smp``: with the torques where its kinematics hold.
@@ -825,41 +719,11 @@ class _BlendCheck:
         if v > 0 or self.target is None or smp.stop[j] == smp.first[j]:
             return v
         if j not in smp.full:
-            open_ = np.flatnonzero(smp.stop > smp.first)
-            robot = self.robot
-            if self.chain is not None:  # compiled; every sample belongs to an open start
-                n = self.q0.size
-                q, qd, qdd = smp.q, smp.qd, smp.qdd
-                gear = np.ascontiguousarray(dyn.gear_torques(robot, q, qd, qdd))
-                fc, fv = robot.friction(self.temperature_C)
-                out = np.full(smp.first.size, np.nan)
-                _kernels.blend_peaks(smp.t.size, n, smp.first.size, gear, qd, qdd, smp.t, smp.corner, smp.first,
-                                     smp.stop, smp.kinematic, *_axis_arrays(robot, n, fc, fv), self.target, out)
-                peaks = out[open_]
-            else:
-                idx = np.concatenate([np.arange(smp.first[i], smp.stop[i]) for i in open_])
-                st = dyn.motor_state(robot, smp.q[idx], smp.qd[idx], smp.qdd[idx], self.temperature_C)
-                tr = dyn.torque_ratio(robot, st.tau, st.gear).max(axis=1) / self.target
-                lengths = smp.stop[open_] - smp.first[open_]
-                g = np.repeat(np.arange(open_.size), lengths)
-                peaks = np.maximum(_group_peaks(smp.t[idx], tr, g, smp.corner[idx]) - 1.0, smp.kinematic[open_])
+            open_ = np.flatnonzero(smp.stop > smp.first)  # every sample belongs to one of them
+            gear = dyn.gear_torques(self.robot, smp.q, smp.qd, smp.qdd)
+            peaks = _native.blend_peaks(self, smp, gear, open_)
             smp.full.update(zip(open_.tolist(), peaks.tolist()))
         return smp.full[j]
-
-
-def _axis_arrays(robot: Robot, n: int, fc, fv) -> tuple:
-    """The drive data :func:`_kernels.blend_peaks` takes, as contiguous (n,) float arrays: gear ratio,
-    rotor inertia, Coulomb and viscous friction, the friction smoothing speed, the motor and gear torque
-    limits."""
-    key = (n, fc.tobytes() if isinstance(fc, np.ndarray) else fc, fv.tobytes() if isinstance(fv, np.ndarray) else fv)
-    kept = robot.__dict__.setdefault("_blend_drive_arrays", {})
-    out = kept.get(key)
-    if out is None:
-        arr = dyn.axis_array
-        out = kept[key] = (arr(robot.gear_ratio, n), arr(robot.rotor_inertia, n), arr(fc, n), arr(fv, n),
-                           float(dyn.FRICTION_SMOOTHING_RAD_S), arr(robot.max_motor_torque, n),
-                           arr(robot.max_gear_torque, n))
-    return out
 
 
 def _chain(q0: np.ndarray, moving: list[Segment], dq: np.ndarray, prof) -> tuple:
@@ -875,38 +739,6 @@ def _chain(q0: np.ndarray, moving: list[Segment], dq: np.ndarray, prof) -> tuple
     return bank, t0, dqs, pidx, np.ascontiguousarray(q0, dtype=float), len(profiles), n
 
 
-def _group_peaks(t: np.ndarray, m: np.ndarray, g: np.ndarray, corner: np.ndarray) -> np.ndarray:
-    """Largest value of each group of samples m(t), refined by the parabola through the group's best
-    sample and its neighbours (never below the best sample): a continuous estimate of the true
-    maximum, so that a root in a blend start moves smoothly instead of jumping with the sample set.
-
-    Samples sorted by group ``g`` and by time ``t`` [s] within it; one value per group present, in
-    the groups' order.  Where the best sample is a ``corner`` (N,) bool (a kink of m, such as a phase
-    boundary, where a parabola through both sides overshoots) it is taken as it is; elsewhere m is
-    smooth between its neighbours (every corner is a sample)."""
-    first = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
-    last = np.r_[first[1:], g.size] - 1
-    # the best sample of each group (the first of equal ones)
-    best = np.maximum.reduceat(m, first)
-    idx = np.where(m == best[g], np.arange(g.size), g.size)
-    k = np.minimum.reduceat(idx, first)
-    y1 = m[k]
-    has = (k > first) & (k < last)
-    k0, k2 = np.where(has, k - 1, k), np.where(has, k + 1, k)
-    d0, d1 = t[k] - t[k0], t[k2] - t[k]
-    ok = has & (d0 > 0) & (d1 > 0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # divided differences: y = y1 + b (x - t1) + c (x - t1)^2
-        s0 = (y1 - m[k0]) / d0
-        s1 = (m[k2] - y1) / d1
-        c = (s1 - s0) / (d0 + d1)
-        b = s0 + c * d0
-        x = -b / (2 * c)
-        top = y1 + b * x + c * x * x
-    ok &= (c < 0) & (-d0 <= x) & (x <= d1) & ~corner[k]
-    return np.where(ok, np.maximum(y1, top), y1)
-
-
 class _LineRatio:
     """Worst torque ratio of one straight-line segment for the double-S profiles the adaptation
     tries: the fast path of :meth:`ControllerPlanner._torque_ratio` (phase synchronization).
@@ -918,8 +750,9 @@ class _LineRatio:
     ``t^c · (s̈, ṡ², 1, ṡ)`` (t the local Hermite coordinate, c = 0…3) to the gear torques over their
     limits and the motor torques without Coulomb friction over theirs (``(K−1, 16, 2n)``), so a
     profile costs one gathered matrix product plus the friction ``tanh``; the end sample (at rest at
-    s = 1) is constant.  For the time stretch λ the base profile's samples are kept (stretching
-    keeps s and divides ṡ by λ, s̈ by λ²).  Samples of a phase of zero duration are skipped (they
+    s = 1) is constant.  For the time stretch λ the base profile's samples are stretched (s kept, ṡ
+    divided by λ, s̈ by λ²).  The tables and the ratio are :func:`viaopt._native.line_table` and
+    :func:`viaopt._native.line_worst`.  Samples of a phase of zero duration are skipped (they
     repeat the next phase's first sample).  Results are memoized per κ and λ.
 
     Parameters
@@ -946,187 +779,40 @@ class _LineRatio:
         self.K = coeffs.s.size
         self.memo_acc: dict[float, tuple[float, int]] = {}
         self.memo_time: dict[float, tuple[float, int]] = {}
-        self.base = None
-        self.base_phases = None  # (Tj, Tc, Tv) of the unadapted profile (compiled path)
+        self.base_phases = None  # (Tj, Tc, Tv) of the unadapted profile
         # what depends on the line and the drives alone, kept with the line's tables
         stash = coeffs.__dict__.get("_ratio_tables")
         if stash is not None and stash[0] is robot and stash[1] == temperature_C and np.array_equal(stash[2], dq):
             self.table, self.coulomb, self.omega_s, self.end = stash[3]
             return
-        u = robot.gear_ratio
-        fc, fv = robot.friction(temperature_C)
-        if _kernels is not None and 3 <= self.K <= 1 << 20 and n <= 32 and \
-                self._compiled_table(robot, dq, coeffs, fc, fv, temperature_C):
-            return
-        tmax, gmax = robot.max_motor_torque, robot.max_gear_torque
-        C = coeffs._poly().reshape(self.K - 1, 4, 3, n)  # interval, power of t, (A, B, G), axis
-        tab = np.zeros((self.K - 1, 4, 4, 2 * n))
-        tab[:, :, :3, :n] = C / gmax
-        tab[:, :, :3, n:] = C / (u * tmax)
-        tab[:, 0, 0, n:] += robot.rotor_inertia * u * dq / tmax  # J_m u q̈
-        tab[:, 0, 3, n:] = fv * u * dq / tmax  # viscous friction
-        self.table = tab.reshape(self.K - 1, 16, 2 * n)
-        self.coulomb = fc / tmax
-        self.omega_s = u * dq / dyn.FRICTION_SMOOTHING_RAD_S  # motor speed / smoothing per unit ṡ
-        # the end sample: at rest at s = 1 (gear = G(1), the last node; no friction, no inertia)
-        g_end = coeffs.G[-1]
-        r_end = np.maximum(np.abs(g_end / u) / tmax, np.abs(g_end) / gmax)
-        self.end = (float(r_end.max()), int(r_end.argmax()))
-        self.coulomb = np.ascontiguousarray(np.broadcast_to(self.coulomb, (n,)), dtype=float)
-        self.omega_s = np.ascontiguousarray(np.broadcast_to(self.omega_s, (n,)), dtype=float)
-        object.__setattr__(coeffs, "_ratio_tables", (robot, temperature_C, dq.copy(),
-                                                     (self.table, self.coulomb, self.omega_s, self.end)))
-
-    def _compiled_table(self, robot: Robot, dq: np.ndarray, coeffs: dyn.LineCoefficients, fc, fv,
-                        temperature_C: float | None) -> bool:
-        """The tables of ``__init__`` (and the line's Hermite coefficients, :meth:`LineCoefficients._poly`,
-        kept with it where it has none yet) in one compiled call, bit for bit; False on a grid that is
-        not equally spaced (the NumPy code then builds them)."""
-        n, K = self.n, self.K
-        u, jm, fc, fv, smoothing, tmax, gmax = _axis_arrays(robot, n, fc, fv)
-        C = np.empty((K - 1, 4, 3 * n))
-        table = np.empty((K - 1, 16, 2 * n))
-        coulomb, omega_s = np.empty(n), np.empty(n)
-        c = np.ascontiguousarray
-        end = _kernels.line_table(c(coeffs.A, dtype=float), c(coeffs.B, dtype=float), c(coeffs.G, dtype=float),
-                                  c(coeffs.s, dtype=float), K, n, gmax, u, tmax, jm, fc, fv, c(dq, dtype=float),
-                                  smoothing, C, table, coulomb, omega_s)
-        if end is None:
-            return False
-        if "_C" not in coeffs.__dict__:
-            object.__setattr__(coeffs, "_C", C)
-        self.table, self.coulomb, self.omega_s, self.end = table, coulomb, omega_s, end
-        object.__setattr__(coeffs, "_ratio_tables", (robot, temperature_C, dq.copy(),
-                                                     (self.table, self.coulomb, self.omega_s, self.end)))
-        return True
+        tables = _native.line_table(robot, dq, coeffs, *robot.friction(temperature_C))
+        self.table, self.coulomb, self.omega_s, self.end = tables
+        object.__setattr__(coeffs, "_ratio_tables", (robot, temperature_C, dq.copy(), tables))
 
     def root(self, mode: str, lo: float, hi: float, target: float) -> float:
         """The root of ``acc(x)[0] − target`` (``mode`` "acc") or ``time(x)[0] − target`` ("time") in
-        [lo, hi] by the compiled root finder (xtol = rtol = 1e-12) on the compiled function in one call: the
-        root :func:`_adapt` finds with :func:`_brent` on these methods, bit for bit."""
-        if self.base_phases is None:
-            self.acc(1.0)
-        Tj, Tc, Tv = self.base_phases
-        memo = self.memo_acc if mode == "acc" else self.memo_time
-
-        def known(x):  # an end's violation already evaluated (the root finder starts with both ends)
-            hit = memo.get(x)
-            return hit[0] - target if hit is not None else float("nan")
-
-        root, _, ratio, axis = _kernels.line_root(
-            self.table, self.K, self.n, self.coulomb, self.omega_s, *self.m, 0 if mode == "acc" else 1, self.V,
-            self.A, self.J, Tj, Tc, Tv, self.end[0], target, lo, hi, known(lo), known(hi), *_ROOT_TOLERANCES)
-        if ratio is not None and root not in memo:
-            memo[root] = (ratio, axis) if ratio >= self.end[0] else self.end
-        return root
-
-    def _compiled(self, phases, il: float) -> tuple[float, int]:
-        """:meth:`_worst` of the profile with phases ``(Tj, Tc, Tv)``, stretched by 1/``il``, compiled."""
-        r, axis = _kernels.line_worst(self.table, self.K, self.n, self.coulomb, self.omega_s, self.J, *phases, il,
-                                      *self.m)
-        return (r, axis) if r >= self.end[0] else self.end
-
-    def _samples(self, Tj: float, Tc: float, Tv: float) -> np.ndarray:
-        """s, ṡ, s̈ (N, 3) at the phase-locked samples (end sample excluded) of the profile with
-        phases ``[Tj, Tc, Tj, Tv, Tj, Tc, Tj]`` and jerk J (the states of :meth:`Profile.at`)."""
-        J = self.J
-        d = (Tj, Tc, Tj, Tv, Tj, Tc, Tj)
-        js = (J, 0.0, -J, 0.0, -J, 0.0, J)
-        E = []
-        p = v = a = 0.0
-        for k in range(7):
-            T = d[k]
-            jk = js[k]
-            # s, ṡ, s̈ of the phase as polynomials in the phase fraction f = τ/T, powers 0…3
-            E += [p, v, a, v * T, a * T, jk * T, a * T * T / 2, jk * T * T / 2, 0.0, jk * T**3 / 6, 0.0, 0.0]
-            p = p + v * T + a * T * T / 2 + jk * T**3 / 6
-            v = v + a * T + jk * T * T / 2
-            a = a + jk * T
-        return _phase_samples(self.m[0], self.m[1], Tc > 0.0, Tv > 0.0) @ np.array(E).reshape(28, 3)
-
-    def _worst(self, w: np.ndarray, tab: np.ndarray, sd: np.ndarray) -> tuple[float, int]:
-        """(worst ratio, axis) from the products w (N, 16), the gathered tables (N, 16, 2n) and ṡ (N,)."""
-        n = self.n
-        y = (w[:, None, :] @ tab)[:, 0]
-        y[:, n:] += self.coulomb * np.tanh(np.multiply.outer(sd, self.omega_s))
-        np.abs(y, out=y)
-        k = int(y.argmax())
-        best = (float(y.flat[k]), k % (2 * n) % n)
-        return best if best[0] >= self.end[0] else self.end
+        [lo, hi] (xtol = rtol = 1e-12): :func:`viaopt._native.line_root`, compiled the root finder and the
+        ratio in one call, the root :func:`_brent` finds on these methods, bit for bit."""
+        return _native.line_root(self, mode, lo, hi, target, _ROOT_TOLERANCES, _brent)
 
     def acc(self, kappa: float) -> tuple[float, int]:
         """(worst ratio, axis) of ``double_s(1, V, A κ, J)``."""
         out = self.memo_acc.get(kappa)
-        if out is None and _kernels is not None:
+        if out is None:
             phases = double_s_phases(1.0, self.V, self.A * kappa, self.J)[:3]
             if kappa == 1.0:
                 self.base_phases = phases
-            out = self.memo_acc[kappa] = self._compiled(phases, 1.0)
-        if out is None:
-            Tj, Tc, Tv, _, _ = double_s_phases(1.0, self.V, self.A * kappa, self.J)
-            S = self._samples(Tj, Tc, Tv)
-            s, sd, sdd = S[:, 0], S[:, 1], S[:, 2]
-            K = self.K
-            x = s * (K - 1)
-            i = x.astype(np.intp)
-            np.minimum(i, K - 2, out=i)
-            t = x - i
-            N = s.size
-            Tp = np.empty((N, 4))
-            Tp[:, 0] = 1.0
-            Tp[:, 1] = t
-            np.multiply(t, t, out=Tp[:, 2])
-            np.multiply(Tp[:, 2], t, out=Tp[:, 3])
-            M = np.empty((N, 4))
-            M[:, 0] = sdd
-            np.multiply(sd, sd, out=M[:, 1])
-            M[:, 2] = 1.0
-            M[:, 3] = sd
-            w = (Tp[:, :, None] * M[:, None, :]).reshape(N, 16)
-            tab = self.table.take(i, axis=0)
-            out = self.memo_acc[kappa] = self._worst(w, tab, sd)
-            if kappa == 1.0:
-                self.base = (w, tab, sd)
+            out = self.memo_acc[kappa] = _native.line_worst(self, phases, 1.0)
         return out
 
     def time(self, lam: float) -> tuple[float, int]:
         """(worst ratio, axis) of the base profile stretched in time by λ (``scaled_in_time``)."""
         out = self.memo_time.get(lam)
-        if out is None and _kernels is not None:
+        if out is None:
             if self.base_phases is None:
                 self.acc(1.0)
-            out = self.memo_time[lam] = self._compiled(self.base_phases, 1.0 / lam)
-        if out is None:
-            if self.base is None:
-                self.acc(1.0)
-            w, tab, sd = self.base
-            il = 1.0 / lam
-            il2 = il * il
-            scale = np.tile([il2, il2, 1.0, il], 4)  # (s̈, ṡ², 1, ṡ) stretched
-            out = self.memo_time[lam] = self._worst(w * scale, tab, sd * il)
+            out = self.memo_time[lam] = _native.line_worst(self, self.base_phases, 1.0 / lam)
         return out
-
-
-_PHASE_SAMPLES: dict = {}
-
-
-def _phase_samples(m_short: int, m_long: int, plateau: bool, cruise: bool) -> np.ndarray:
-    """The phase-locked samples of :func:`_phase_locked_times` as a matrix (N, 28) of the powers
-    0…3 of each sample's phase fraction in its phase's four columns; the end sample excluded and,
-    without a plateau (``T_c = 0``) or a cruise (``T_v = 0``), those phases' samples too (they
-    coincide with the next phase's first)."""
-    key = (m_short, m_long, plateau, cruise)
-    out = _PHASE_SAMPLES.get(key)
-    if out is None:
-        keep = [k for k in range(7) if k in (0, 2, 4, 6) or (k == 3 and cruise) or (k in (1, 5) and plateau)]
-        counts = [m_long if k in (1, 3, 5) else m_short for k in keep]
-        idx = np.concatenate([np.full(c, k) for k, c in zip(keep, counts)])
-        frac = np.concatenate([np.arange(c) / c for c in counts])
-        out = np.zeros((idx.size, 28))
-        for p in range(4):
-            out[np.arange(idx.size), 4 * idx + p] = frac**p
-        _PHASE_SAMPLES[key] = out
-    return out
 
 
 #: The adaptation's root finder's xtol, rtol and iteration bound (the compiled one's and :func:`_brent`'s).

@@ -145,30 +145,7 @@ class Profile:
             return 0.0
         if p >= self.distance:
             return self.duration
-        if _native.kernels is not None:  # compiled: the same iteration, bit for bit
-            return _native.kernels.time_at_position(self._record(), np.ascontiguousarray(self.durations, dtype=float),
-                                                     float(p))
-        tb, j, p0, v0, a0 = self._state()
-        k = int(np.clip(np.searchsorted(p0, p, side="right") - 1, 0, 6))
-        # solve the phase's cubic p0 + v0 t + a0 t²/2 + j t³/6 = p on [0, T_k] by safeguarded Newton
-        T = self.durations[k]
-        lo, hi = 0.0, T
-        x = 0.5 * T
-        for _ in range(60):
-            f = p0[k] + v0[k] * x + a0[k] * x * x / 2 + j[k] * x**3 / 6 - p
-            if f > 0:
-                hi = x
-            else:
-                lo = x
-            df = v0[k] + a0[k] * x + j[k] * x * x / 2
-            xn = x - f / df if df > 0 else 0.5 * (lo + hi)
-            if not (lo < xn < hi):
-                xn = 0.5 * (lo + hi)
-            if abs(xn - x) < 1e-15 * max(1.0, T):
-                x = xn
-                break
-            x = xn
-        return float(tb[k] + x)
+        return _native.time_at_position(self, p)  # the phase's cubic by safeguarded Newton
 
     def scaled_in_time(self, lam: float) -> "Profile":
         """The same path stretched in time by ``lam`` (> 1 is slower): limits (V/λ, A/λ², J/λ³)."""

@@ -288,8 +288,8 @@ class SegmentTrajectory:
         return ends
 
     def _kernel_chain(self):
-        """The segments as :func:`_kernels.chain_samples` takes them (cached), or None where a kernel
-        cannot evaluate them (no segments, or a profile other than :class:`Profile` and
+        """The segments as the kernel ``chain_samples`` takes them (cached; :func:`viaopt._native.chain_samples`),
+        or None where a kernel cannot evaluate them (no segments, or a profile other than :class:`Profile` and
         :class:`TimeSyncProfile`)."""
         if "_kch" in self.__dict__:
             return self.__dict__["_kch"]
@@ -309,25 +309,6 @@ class SegmentTrajectory:
         object.__setattr__(self, "_kch", ch)
         return ch
 
-    def _evaluate_compiled(self, t: np.ndarray):
-        """:meth:`_evaluate` without jerk in one compiled call (bit for bit), or None where it cannot."""
-        ch = self._kernel_chain()
-        if ch is None or _native.kernels is None or not np.isfinite(t).all():  # NaN times: numpy's ordering
-            return None
-        N, n = t.size, self.q0.size
-        q, qd, qdd = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
-        spans_b, vals_b, M = _native.kernels.chain_samples(*ch, N, np.ascontiguousarray(t, dtype=float), q, qd, qdd)
-        se = np.frombuffer(spans_b, dtype=np.int64).reshape(-1, 2).tolist()
-        vals = np.frombuffer(vals_b, dtype=float)[:3 * M].reshape(3, M)
-        spans, off = [], 0
-        for (a, e), scalar in zip(se, ch[-1].tolist()):
-            if scalar:
-                spans.append((a, e, (vals[0, off:off + e - a], vals[1, off:off + e - a], vals[2, off:off + e - a])))
-                off += e - a
-            else:
-                spans.append((a, e, None))
-        return q, qd, qdd, None, spans
-
     def _evaluate(self, t: np.ndarray, jerk: bool):
         """q, qd, qdd (and jerk, or None) at sorted times t (N,) [s], and per segment the samples
         ``[a, e)`` where its profile was evaluated with the values ``(s, ṡ, s̈, s⃛)`` there.
@@ -336,12 +317,9 @@ class SegmentTrajectory:
         up to the first one at which both every axis' profile has ended and ``t ≥ t_end`` (``e``);
         from ``e`` on the segment adds its end position.  The sums are taken in segment order,
         so the numbers are those of evaluating every profile at every sample (the terms skipped
-        are zeros).
+        are zeros).  Without jerk the planner's trajectories are evaluated compiled
+        (:func:`viaopt._native.chain_samples`, the same numbers).
         """
-        if not jerk:
-            out = self._evaluate_compiled(t)
-            if out is not None:
-                return out
         N, n = t.size, self.q0.size
         # built axis-major, (derivative, axis, sample), so that every update runs along samples
         K = 4 if jerk else 3
@@ -394,7 +372,7 @@ class SegmentTrajectory:
     def at(self, t):
         """q [rad], qd [rad/s], qdd [rad/s²] at times t [s], each (N, n)."""
         ts, order = self._sorted(t)
-        q, qd, qdd, _, _ = self._evaluate(ts, jerk=False)
+        q, qd, qdd, _, _ = _native.chain_samples(self, ts)
         return self._unsort(order, q, qd, qdd)
 
     def joint_torques(self, robot, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -408,7 +386,7 @@ class SegmentTrajectory:
         (once per run of equal configurations, e.g. a hold).
         """
         ts, order = self._sorted(t)
-        q, qd, qdd, _, spans = self._evaluate(ts, jerk=False)
+        q, qd, qdd, _, spans = _native.chain_samples(self, ts)
         N = ts.size
         bounds = []
         count = np.zeros(N + 1, dtype=int)
@@ -431,15 +409,7 @@ class SegmentTrajectory:
                 loc = slice(int(loc[0]), int(loc[-1]) + 1)
             s, sd, sdd = vals[0][loc], vals[1][loc], vals[2][loc]
             idx = slice(a + loc.start, a + loc.stop) if isinstance(loc, slice) else a + loc
-            if _native.kernels is not None:  # compiled: the same Hermite interpolation and sum, bit for bit
-                out = np.empty((s.size, q.shape[1]))
-                C = seg.coeffs._poly()
-                _native.kernels.line_gear(C, seg.coeffs.s.size, q.shape[1], s.size, np.ascontiguousarray(s),
-                                          np.ascontiguousarray(sd), np.ascontiguousarray(sdd), out)
-                gear[idx] = out
-            else:
-                A, B, G = seg.coeffs.at(s)
-                gear[idx] = A * sdd[:, None] + B * (sd * sd)[:, None] + G
+            gear[idx] = _native.line_gear(seg.coeffs, s, sd, sdd)
             done[idx] = True
         # RNEA for the rest, in one batch: at rest gravity (zero rates), elsewhere (blends, per-axis
         # profiles, no tables) in full
@@ -480,11 +450,7 @@ class SegmentTrajectory:
         """
         if self.holds:
             return piecewise_times(self.events(), dt, still=[(h.t0, h.t1) for h in self.holds])
-        if _native.kernels is not None:  # compiled: the same times, bit for bit
-            out = _native.kernels.sample_grid(self._raw_events(), float(self.duration), float(dt), float(MAX_SAMPLES))
-            if out is not None:
-                return np.frombuffer(out, dtype=float)
-        return piecewise_times(self.events(), dt)
+        return _native.sample_grid(self, dt, MAX_SAMPLES)  # piecewise_times(self.events(), dt)
 
     def phase(self, t) -> np.ndarray:
         """MOTION or HOLD for each time t [s]."""

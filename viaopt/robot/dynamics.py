@@ -73,19 +73,8 @@ def rnea(robot: Robot, q, qd, qdd) -> np.ndarray:
     single = np.ndim(q) == 1
     n = robot.dof
     q, qd, qdd = _as2d(q, n), _as2d(qd, n), _as2d(qdd, n)
-    sign = robot.axis_sign
-    k = _native.kernels
-    if k is not None and q.shape == qd.shape == qdd.shape and robot.model.nq == n == robot.model.nv:
-        # the coordinate changes compiled (the same products); Pinocchio's RNEA between them
-        N = q.shape[0]
-        qu, vu, au = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
-        c = np.ascontiguousarray
-        k.rnea_inputs(c(q), c(qd), c(qdd), axis_array(sign, n), axis_array(robot.axis_offset, n), N, n, qu, vu, au)
-        out = rnea_urdf(robot.model, qu, vu, au)  # (N, n) C-ordered (the transpose of a Fortran block)
-        k.scale_columns(out, axis_array(sign, n), N, n)
-        return out[0] if single else out
-    out = rnea_urdf(robot.model, robot.to_urdf(q), qd * sign, qdd * sign)
-    out *= sign
+    out = rnea_urdf(robot.model, *_native.urdf_inputs(robot, q, qd, qdd))  # (N, n) C-ordered
+    _native.scale_columns(out, robot.axis_sign)
     return out[0] if single else out
 
 
@@ -105,29 +94,6 @@ def counterbalance_torque(robot: Robot, q) -> np.ndarray:
     return out
 
 
-_CB_EXACT: dict = {}
-
-
-def _cb_kernel_exact(k, cb) -> bool:
-    """Whether the compiled counterbalance gives :meth:`Counterbalance.torque`'s numbers on this machine
-    (checked once per counterbalance on 4096 angles over ±2π): the kernel calls the C library's cos, sin
-    and hypot, which NumPy's float64 ufuncs call too unless a NumPy build brings vector loops of its own
-    (then the NumPy code runs)."""
-    hit = _CB_EXACT.get(cb)
-    if hit is None:
-        n = cb.axis + 1
-        ang = np.linspace(-2.0 * np.pi, 2.0 * np.pi, 4096)
-        Q = np.zeros((ang.size, n))
-        Q[:, cb.axis] = ang
-        out = np.ones((ang.size, n))
-        k.counterbalance(Q, out, ang.size, n, cb.axis, cb.attach_radius_m, cb.attach_angle_rad, cb.pivot_m[0],
-                         cb.pivot_m[1], cb.F0_N, cb.k_N_per_m, cb.s0_m)
-        if len(_CB_EXACT) >= 1024:  # (a calibration makes many counterbalances: forget the old answers)
-            _CB_EXACT.clear()
-        hit = _CB_EXACT[cb] = out[:, cb.axis].tobytes() == (1.0 - cb.torque(ang)).tobytes()
-    return hit
-
-
 def gear_torques(robot: Robot, q, qd, qdd) -> np.ndarray:
     """Gear output torques ``M q̈ + c + g − tau_cb`` [N·m, joint side]."""
     out = rnea(robot, q, qd, qdd)
@@ -141,14 +107,7 @@ def _subtract_counterbalance(robot: Robot, out: np.ndarray, q) -> None:
     cb = robot.counterbalance
     if cb is None:
         return
-    k = _native.kernels
-    if k is not None and out.ndim == 2 and out.flags.c_contiguous and out.dtype == float and _cb_kernel_exact(k, cb):
-        q = np.ascontiguousarray(q, dtype=float)
-        if q.shape == out.shape:
-            k.counterbalance(q, out, out.shape[0], out.shape[1], cb.axis, cb.attach_radius_m, cb.attach_angle_rad,
-                             cb.pivot_m[0], cb.pivot_m[1], cb.F0_N, cb.k_N_per_m, cb.s0_m)
-            return
-    out[..., cb.axis] -= cb.torque(np.asarray(q, dtype=float)[..., cb.axis])
+    _native.subtract_counterbalance(out, q, cb)
 
 
 def friction_torque(robot: Robot, omega, temperature_C: float | None = None,
@@ -190,49 +149,20 @@ class MotorState:
 def motor_state_from_gear(robot: Robot, gear: np.ndarray, qd, qdd, temperature_C: float | None = None,
                           smoothing: float = FRICTION_SMOOTHING_RAD_S) -> MotorState:
     """Motor torques from gear torques [N·m] and joint rates (eq. 2 with rotor inertia, friction)."""
-    u = robot.gear_ratio
     qd = np.asarray(qd, dtype=float)
     qdd = np.asarray(qdd, dtype=float)
-    k = _native.kernels
-    if k is not None and smoothing > 0 and qd.ndim == 2 and qd.shape == qdd.shape == np.shape(gear):
-        # compiled around NumPy's own tanh: the same numbers
-        N, n = qd.shape
-        fc, fv = robot.friction(temperature_C)
-        omega, x = np.empty((N, n)), np.empty((N, n))
-        c = np.ascontiguousarray
-        k.motor_speed(c(qd), axis_array(u, n), N, n, float(smoothing), omega, x)
-        np.tanh(x, out=x)
-        fr, tau = np.empty((N, n)), np.empty((N, n))
-        k.motor_torque(c(gear, dtype=float), c(qdd), omega, x, axis_array(u, n), axis_array(robot.rotor_inertia, n),
-                       axis_array(fc, n), axis_array(fv, n), N, n, fr, tau)
-        return MotorState(tau=tau, omega=omega, gear=gear, friction=fr)
-    omega = u * qd
-    fr = friction_torque(robot, omega, temperature_C, smoothing)
-    tau = gear / u + robot.rotor_inertia * u * qdd + fr
+    tau, omega, fr = _native.motor_torques(robot, gear, qd, qdd, temperature_C, smoothing)
     return MotorState(tau=tau, omega=omega, gear=gear, friction=fr)
 
 
-def axis_array(x, n: int) -> np.ndarray:
-    """x as a contiguous float (n,) array (a no-op for the robot's own per-axis arrays)."""
-    x = np.asarray(x, dtype=float)
-    return x if x.shape == (n,) and x.flags.c_contiguous else np.ascontiguousarray(np.broadcast_to(x, (n,)))
+axis_array = _native.axis_array
 
 
 def bus_power_and_peak(robot: Robot, tau: np.ndarray, omega: np.ndarray, gear: np.ndarray) -> tuple[np.ndarray, float]:
     """The mechanical DC-bus power ``Σ τ_i ω_i`` per sample [W] (N,) and :func:`max_torque_ratio` [-] of
     motor torques ``tau`` [N·m], speeds ``omega`` [rad/s] and gear torques ``gear`` [N·m], each (N, n):
-    one compiled pass where the kernels are built (bit for bit ``np.sum(tau * omega, axis=1)``, which
-    sums a row of fewer than 8 axes in order), NumPy otherwise."""
-    k = _native.kernels
-    tau, omega, gear = (np.asarray(x, dtype=float) for x in (tau, omega, gear))
-    if k is not None and tau.ndim == 2 and 0 < tau.shape[1] < 8 and tau.shape == omega.shape == gear.shape:
-        N, n = tau.shape
-        c = np.ascontiguousarray
-        p = np.empty(N)
-        peak = k.bus_power(c(tau), c(omega), c(gear), axis_array(robot.max_motor_torque, n),
-                           axis_array(robot.max_gear_torque, n), N, n, p)
-        return p, float(peak)
-    return np.sum(tau * omega, axis=1), max_torque_ratio(robot, tau, gear)
+    (:func:`viaopt._native.bus_power`)."""
+    return _native.bus_power(robot, tau, omega, gear)
 
 
 def motor_state(robot: Robot, q, qd, qdd, temperature_C: float | None = None,
