@@ -232,3 +232,63 @@ def test_regression_identify_friction_never_returns_negative_friction(tmp_path):
     assert len(fits) == 6
     for x in fits:
         assert x["coulomb_Nm"] >= 0.0 and x["viscous_Nms"] >= 0.0, x
+
+
+def test_regression_band_fit_keeps_the_files_other_bands_and_uses_the_bands_own_fallback(tmp_path):
+    """A recording at one motor temperature: the fitted band replaces the file's band near it, the
+    file's other bands stay; an undetermined coefficient takes the file's value at the band's
+    temperature (not its first band's)."""
+    import tomlkit
+
+    from viaopt.identify.friction import FrictionFit, fit_friction, write_friction
+
+    doc = tomlkit.parse(UR3E.read_text())
+    doc["robot"]["urdf"] = str((UR3E.parent / "ur3e.urdf").resolve())
+    for ax in doc["axes"]:
+        for key in ("coulomb_Nm", "viscous_Nms"):
+            if key in ax:
+                del ax[key]
+        ax["friction"] = [{"temperature_C": 20.0, "coulomb_Nm": 0.1, "viscous_Nms": 3e-4},
+                          {"temperature_C": 40.0, "coulomb_Nm": 0.08, "viscous_Nms": 2e-4},
+                          {"temperature_C": 60.0, "coulomb_Nm": 0.06, "viscous_Nms": 1e-4}]
+    f = tmp_path / "bands.toml"
+    f.write_text(tomlkit.dumps(doc))
+    r = load_robot(robot_file=f)
+    # one constant speed on every axis at 60 °C: the viscous term is undetermined
+    t = np.linspace(0, 2, 400)
+    qd = np.full((t.size, 6), 0.5)
+    q = 0.5 * t[:, None] * np.ones(6) - 0.5
+    qdd = np.zeros_like(q)
+    u = r.gear_ratio
+    tau = dyn.gear_torques(r, q, qd, qdd) / u + 0.06 * np.tanh(u * qd / dyn.FRICTION_SMOOTHING_RAD_S) + 5e-5 * u * qd
+    fits = fit_friction(r, q, qd, qdd, tau, temperature=np.full_like(q, 60.0), band_C=10.0)
+    assert len(fits) == 6
+    for x in fits:
+        assert x.not_identified == ("viscous_Nms",), x
+        assert x.viscous_Nms == pytest.approx(1e-4), x  # the file's 60 °C value (its 20 °C band has 3e-4)
+    write_friction(f, [FrictionFit(axis=r.axes[0].name, coulomb_Nm=0.05, viscous_Nms=1.5e-4, r2=0.9, rms_Nm=0.001,
+                                   samples=50, temperature_C=41.0)])
+    r2 = load_robot(robot_file=f)
+    temps = sorted(s.temperature_C for s in r2.axes[0].friction)
+    assert temps == [20.0, 41.0, 60.0]  # 40 °C replaced by the fit at 41 °C, 20 and 60 kept
+    assert r2.axes[0].friction_at(20.0) == pytest.approx((0.1, 3e-4))
+
+
+def test_regression_single_fit_replaces_a_band_list(tmp_path):
+    import tomlkit
+
+    from viaopt.identify.friction import FrictionFit, write_friction
+
+    doc = tomlkit.parse(UR3E.read_text())
+    doc["robot"]["urdf"] = str((UR3E.parent / "ur3e.urdf").resolve())
+    ax = doc["axes"][0]
+    for key in ("coulomb_Nm", "viscous_Nms"):
+        if key in ax:
+            del ax[key]
+    ax["friction"] = [{"temperature_C": 20.0, "coulomb_Nm": 0.1, "viscous_Nms": 3e-4}]
+    f = tmp_path / "one.toml"
+    f.write_text(tomlkit.dumps(doc))
+    write_friction(f, [FrictionFit(axis=load_robot(robot_file=f).axes[0].name, coulomb_Nm=0.5, viscous_Nms=0.002,
+                                   r2=0.9, rms_Nm=0.001, samples=50)])
+    assert load_robot(robot_file=f).axes[0].friction_at(None) == pytest.approx((0.5, 0.002))
+    assert "friction" not in tomlkit.parse(f.read_text())["axes"][0]  # the old list, which would win, is gone

@@ -166,7 +166,6 @@ def fit_friction(robot: Robot, q, qd, qdd, tau_motor, temperature=None, band_C: 
     u = robot.gear_ratio
     resid = tau - (dyn.gear_torques(robot, q, qd, qdd) / u + robot.rotor_inertia * u * qdd)
     omega = u * qd
-    fc0, fv0 = robot.friction()
     cond = COND_MAX if cond_max is None else cond_max
     out = []
     for i, ax in enumerate(robot.axes):
@@ -181,8 +180,35 @@ def fit_friction(robot: Robot, q, qd, qdd, tau_motor, temperature=None, band_C: 
                                        f"(fastest {top:.3g} rad/s; {MIN_MOVING_SAMPLES} needed)", temperature_C=t_C))
             else:
                 out.append(_guarded_fit(ax.name, omega[sel, i], resid[sel, i], np.abs(qd[sel, i]), tau[sel, i],
-                                        [fc0[i], fv0[i]], cond, t_C))
+                                        list(ax.friction_at(t_C)), cond, t_C))  # the file's, at the band's temperature
     return out
+
+
+#: a band of the file within this of a fitted band's temperature [°C] is replaced by the fit; the
+#: file's other bands are kept
+BAND_MERGE_C = 5.0
+
+
+def _merged_bands(ax, fits: list[FrictionFit]):
+    """The axis' ``friction`` band list: the fitted bands, plus the file's bands (a list, or its single
+    set at the reference temperature) that no fitted band lies within :data:`BAND_MERGE_C` of."""
+    import tomlkit
+
+    rows = [(float(f.temperature_C or 0.0), max(f.coulomb_Nm, 0.0), max(f.viscous_Nms, 0.0)) for f in fits]
+    old = ax.get("friction")
+    if old is None and "coulomb_Nm" in ax:
+        old = [{"temperature_C": ax.get("temperature_C", 60.0), "coulomb_Nm": ax["coulomb_Nm"],
+                "viscous_Nms": ax.get("viscous_Nms", 0.0)}]
+    for b in old or ():
+        t = float(b.get("temperature_C", 60.0))
+        if all(abs(t - r[0]) > BAND_MERGE_C for r in rows):
+            rows.append((t, float(b["coulomb_Nm"]), float(b["viscous_Nms"])))
+    arr = tomlkit.array()
+    for t, c, v in sorted(rows):
+        tab = tomlkit.inline_table()
+        tab.update({"temperature_C": round(t, 2), "coulomb_Nm": round(c, 8), "viscous_Nms": round(v, 10)})
+        arr.append(tab)
+    return arr
 
 
 def write_friction(path, fits: list[FrictionFit], template=None) -> None:
@@ -240,13 +266,11 @@ def write_friction(path, fits: list[FrictionFit], template=None) -> None:
                              + (f"; {f.warning}" if f.warning else "")
                              + (f"; R² below {R2_WARN}: doubtful" if f.r2 < R2_WARN else ""))
                 ax[key] = item
+            if "friction" in ax:  # the loader would prefer the old band list to the new fit
+                del ax["friction"]
         else:
-            arr = tomlkit.array()
-            for f in sorted(fs, key=lambda f: f.temperature_C or 0.0):
-                t = tomlkit.inline_table()
-                t.update({"temperature_C": round(f.temperature_C or 0.0, 2),
-                          "coulomb_Nm": round(max(f.coulomb_Nm, 0.0), 8),
-                          "viscous_Nms": round(max(f.viscous_Nms, 0.0), 10)})
-                arr.append(t)
-            ax["friction"] = arr
+            ax["friction"] = _merged_bands(ax, fs)
+            for key in ("coulomb_Nm", "viscous_Nms"):  # the band list replaces a single set
+                if key in ax:
+                    del ax[key]
     atomic_write_text(p, tomlkit.dumps(doc))
