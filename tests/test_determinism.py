@@ -6,12 +6,13 @@ Before the pin (``viaopt._threads``) 1 and 2 threads wrote ``$ACC_AXIS[1]=70.7``
 
 from __future__ import annotations
 
-import pytest
 import os
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
+
+import pytest
 
 pytestmark = pytest.mark.slow  # every test here runs optimizations or subprocesses
 
@@ -39,11 +40,12 @@ _LIBRARY = textwrap.dedent("""
     import sys
     import numpy as np
     np.dot(np.ones(4), np.ones(4))
-    from threadpoolctl import threadpool_info
+    from threadpoolctl import threadpool_info, threadpool_limits
     before = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
     assert before and all(n == int(sys.argv[3]) for n in before), before
     from viaopt._threads import blas_thread_counts
     from viaopt.cli import main
+    threadpool_limits(int(sys.argv[3]))  # the caller raises them again after importing viaopt
     try:
         main(["optimize", sys.argv[1], "--robot", "kr210", "--objective", "energy", "--out", sys.argv[2]])
     except SystemExit as e:
@@ -52,6 +54,11 @@ _LIBRARY = textwrap.dedent("""
 """)
 
 
+TWO_CORES = pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="OpenBLAS runs one thread on one core: "
+                               "no thread count to compare")
+
+
+@TWO_CORES
 def test_comparison_t3_energy_written_byte_identical_with_1_2_and_16_blas_threads(tmp_path):
     one = _optimize_cli(tmp_path / "one.src", 1)
     sixteen = _optimize_cli(tmp_path / "sixteen.src", 16)
@@ -67,6 +74,7 @@ def test_comparison_t3_energy_written_byte_identical_with_1_2_and_16_blas_thread
     assert sixteen == one
 
 
+@TWO_CORES
 def test_comparison_library_caller_with_numpy_loaded_first_on_two_threads_gets_the_same_program(tmp_path):
     cli = _optimize_cli(tmp_path / "cli.src", 1)
     out = tmp_path / "library.src"

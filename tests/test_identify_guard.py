@@ -280,3 +280,18 @@ def test_comparison_leave_one_log_out_held_out_energy_on_the_real_ur3e_logs(fold
     within = [r for r in rows if abs(r[2]) <= 5.0]
     assert len(within) >= 18, rows
     assert max(abs(r[2]) for r in rows) < 8.0, rows
+
+
+def test_regression_a_gzip_that_inflates_past_the_cap_is_refused_before_it_fills_the_memory(tmp_path, monkeypatch):
+    import gzip
+
+    from viaopt import fileio
+    from viaopt.errors import InputError
+
+    bomb = tmp_path / "bomb.csv.gz"
+    bomb.write_bytes(gzip.compress(b"t,p\n" + b"0,0\n" * 250_000))  # 1 MB of text, a few kB packed
+    monkeypatch.setattr(fileio, "MAX_MEASUREMENT_BYTES", 100_000)
+    with pytest.raises(InputError, match=r"bomb\.csv\.gz: more than [0-9.]+ MiB of text once decompressed"):
+        fileio.read_text_file(bomb)
+    monkeypatch.setattr(fileio, "MAX_MEASUREMENT_BYTES", 2_000_000)
+    assert fileio.read_text_file(bomb).startswith("t,p\n0,0\n")

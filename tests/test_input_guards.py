@@ -225,3 +225,10 @@ def test_regression_a_motion_left_alone_has_its_input_figures_in_the_json_not_nu
         assert m["improved"] is False and "blends" in m["message"]
         assert m["initial"] == m["optimized"] and m["t_thr_s"] == m["initial"]["travel_time_s"]
         assert all(isinstance(v, float) and np.isfinite(v) for v in m["initial"].values())
+
+
+def test_regression_program_override_in_a_with_list_is_refused_too(tmp_path, capsys):
+    p = program(tmp_path, "ovwith", HOME, "SPTP {A1 10,A2 -90,A3 90,A4 0,A5 0,A6 0} WITH $OV_PRO = 50")
+    code, _, err = cli(capsys, "evaluate", p, "--robot", "kr210")
+    assert code == 2
+    assert f"{p}:5:1: $OV_PRO = 50 %" in err

@@ -92,6 +92,10 @@ def write_all_or_none(files) -> list[Path]:
 
 #: the first bytes of a gzip stream (RFC 1952); such a file is decompressed whatever its name
 GZIP_MAGIC = b"\x1f\x8b"
+#: the largest measurement file read [bytes of text] (an 8-hour RTDE log at 125 Hz with every column is
+#: about 2 GiB; a gzip that inflates beyond this is refused before it fills the memory)
+MAX_MEASUREMENT_BYTES = 4 * 2**30
+
 #: what a measurement file must be, for the error of one that is not
 TEXT_EXPECTED = "a text CSV with a header row (UR RTDE log, power or trace CSV; plain or gzip-compressed)"
 
@@ -116,10 +120,17 @@ def read_text_file(path: str | Path, newline: bool = True) -> str:
     packed = data[:2] == GZIP_MAGIC
     if packed:
         try:
-            data = gzip.decompress(data)
+            with gzip.GzipFile(fileobj=io.BytesIO(data)) as z:
+                data = z.read(MAX_MEASUREMENT_BYTES + 1)  # never more than the cap in memory
         except (OSError, EOFError, zlib.error) as e:
             raise InputError(f"{p}: a gzip file that does not decompress ({type(e).__name__}); expected "
                              f"{TEXT_EXPECTED}") from None
+        except MemoryError:
+            raise InputError(f"{p}: does not fit in this machine's memory once decompressed (split the log)") from None
+    if len(data) > MAX_MEASUREMENT_BYTES:
+        raise InputError(f"{p}: more than {MAX_MEASUREMENT_BYTES / 2**20:g} MiB of text"
+                         f"{' once decompressed' if packed else ''}: larger than a measurement file viaopt reads "
+                         "(split the log)")
     head = data[:65536]
     undecodable = head.decode("utf-8", errors="replace").count("\ufffd")
     if b"\0" in head or undecodable > 0.01 * max(len(head), 1):

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._threads import pin_blas_threads
 from ..energy import Evaluation, cycle_energy, energy_breakdown, grid_energy
 from ..pipeline import plan_and_evaluate
 from ..planning.trajectory import PlanResult
@@ -158,7 +159,11 @@ def evaluate_program(program: LoadedProgram, robot, planner, dt: float = DEFAULT
     planner : Planner
     dt : float
         Largest sample spacing [s].
+
+    Runs with every loaded BLAS library on one thread (:func:`viaopt._threads.pin_blas_threads`), as the
+    optimizer does: the figures are then the same whatever thread count a caller had set.
     """
+    pin_blas_threads()
     motions, plans, evals = [], [], []
     for ci, chain in enumerate(program.chains):
         plan, ev = plan_and_evaluate(robot, planner, chain.start, [m.motion for m in chain.motions], dt)

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._threads import pin_blas_threads
 from ..errors import InputError, ViaoptError
 from ..numeric import forward_jacobian
 from ..parallel import WorkerPool
@@ -341,6 +342,7 @@ def calibrate(measurements_path: str | Path | Sequence[Measurement], robot, opti
     """
     import tomllib
 
+    pin_blas_threads()  # the least squares in this process on one BLAS thread, as the optimizer's solve
     opts = (options or CalibrationOptions()).validate()
     rows = list(measurements_path) if not isinstance(measurements_path, (str, Path)) else \
         read_measurements(measurements_path, robot, group_column=opts.cv or "group")

@@ -774,6 +774,8 @@ class _Interpreter:
                 was["$APO.CPTP"][:] = True
             elif name in ("$TOOL", "$BASE") and not fpath:
                 sysvars[name] = value
+            elif name == "$OV_PRO":
+                self.program_override(value, st)
         return vel, acc, cptp, cdis, sysvars, ipo_tcp, own_speed, was
 
     def cartesian(self, st, kw, value: Aggregate, typ: str, sysvars, ipo_tcp, q_near):

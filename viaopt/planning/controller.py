@@ -434,7 +434,7 @@ class ControllerPlanner:
             plans.append(self.plan_segment(robot, q, m.target, m.vel_percent, m.acc_percent))
             prof = plans[-1].profile
             if prof is not None and not prof.duration <= MAX_MOTION_S:
-                where = f"motion {k + 1}" + (f" (line {m.line})" if m.line is not None else "")
+                where = f"line {m.line}" if m.line is not None else f"motion {k + 1} of the chain"
                 raise PlanningError(f"{where} would last {prof.duration:.4g} s: more than the {MAX_MOTION_S:g} s "
                                     "viaopt plans (check $VEL_AXIS/$ACC_AXIS)")
             q = np.asarray(m.target, dtype=float)
