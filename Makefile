@@ -11,9 +11,16 @@ LOCK := requirements.lock
 # The exact versions (with their hashes) that `make demo`, `make test` and CI install: a fresh clone
 # gets the same SciPy, NumPy and OpenBLAS as every other, whatever the index serves that day.
 # pyproject.toml keeps compatible ranges for an install into an environment of your own.
-$(STAMP): pyproject.toml setup.py viaopt/_kernels.c $(LOCK)
+# A changed lock makes the environment anew (so that nothing the lock dropped stays installed); a changed
+# package only reinstalls viaopt itself.
+LOCKED := $(VENV)/.locked
+$(LOCKED): $(LOCK)
+	rm -rf $(VENV)
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --require-hashes --no-deps -r $(LOCK)
+	touch $(LOCKED)
+
+$(STAMP): $(LOCKED) pyproject.toml setup.py viaopt/_kernels.c
 	$(BIN)/pip install -q --no-deps --no-build-isolation -e .
 	$(BIN)/pip check
 	touch $(STAMP)

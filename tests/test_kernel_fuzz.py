@@ -219,6 +219,7 @@ def fuzz(calls: int, seed: int) -> dict:
 # ---------------------------------------------------------------- the tests
 
 
+@pytest.mark.slow
 @needs_kernels
 def test_fuzz_kernel_entry_points_never_crash(tmp_path):
     """Every kernel entry point, 6000 calls with mutated real arguments in a subprocess: it exits normally
