@@ -10,7 +10,9 @@ the blend search).
 
 import argparse
 import json
+import sys
 import time
+from pathlib import Path
 
 from evaluate import cases
 
@@ -57,10 +59,13 @@ def main():
     ap.add_argument("--reference", action="store_true")
     a = ap.parse_args()
     robot = load_robot(a.robot)
-    planner = ControllerPlanner()
-    if a.reference:
-        planner._bisection_levels = 1
-        planner._kinematics_first = False
+    if a.reference:  # the plain bisection of the blend search (tests/blend_reference.py)
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+        from blend_reference import ReferenceBlendPlanner
+
+        planner = ReferenceBlendPlanner()
+    else:
+        planner = ControllerPlanner()
     out = {"robot": robot.name, "bisection_levels_per_pass": getattr(planner, "_bisection_levels", None), "cases": {}}
     for name, (start, motions) in cases(robot).items():
         out["cases"][name] = parts(robot, planner, start, motions, a.repeat)

@@ -100,6 +100,8 @@ def test_comparison_blend_search_against_bisection_of_full_checks(kr210, paper, 
     check), on 20 blends of T1–T4: the same crossing, to the tolerance both stop at (1e-6 of the
     blend's range, < 2 µs here).  (Not against the search before issue #12, whose window sampling
     differed: the paper's optima guard that.)"""
+    from blend_reference import ReferenceBlendPlanner
+
     from viaopt.planning import ControllerPlanner
     from viaopt.planning import controller as ctl
 
@@ -119,9 +121,7 @@ def test_comparison_blend_search_against_bisection_of_full_checks(kr210, paper, 
 
     monkeypatch.setattr(ctl, "_refine", counting_refine)
     monkeypatch.setattr(ctl.ControllerPlanner, "_blend_start", counting_blend_start)
-    fast, reference = ControllerPlanner(), ControllerPlanner()
-    reference._bisection_levels = 1
-    reference._kinematics_first = False
+    fast, reference = ControllerPlanner(), ReferenceBlendPlanner()
     for start, motions in _blend_chains(kr210, paper):
         a, b = fast.plan(kr210, start, motions), reference.plan(kr210, start, motions)
         assert a.duration == pytest.approx(b.duration, abs=2e-6)

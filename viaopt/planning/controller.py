@@ -157,16 +157,11 @@ class ControllerPlanner:
 
     name = "controller"
     #: Bisection levels per vectorized pass of the blend search (2^L − 1 trial starts a pass, plus two
-    #: probes around an estimate of the crossing, :func:`_refine`).  The reference (``_kinematics_first``
-    #: False) bisects plainly with it: 1 is one start a check.
+    #: probes around an estimate of the crossing, :func:`_refine`).
     _bisection_levels = 3
     #: The same for the torque crossing, whose trial starts cost RNEA over their samples (fewer points a pass:
     #: over the optimizer's T1 candidates 2 levels check about a quarter fewer samples than 3).
     _torque_bisection_levels = 2
-    #: Find the kinematic limits' crossing first (exact check, no torques), then check the torques at it
-    #: and at the scan's starts above it (False: every bisection step checks the torques too; the
-    #: reference of the comparison tests).
-    _kinematics_first = True
 
     def __init__(self, options: ControllerOptions | None = None, **kw):
         opts = replace(options or ControllerOptions(), **kw)
@@ -340,42 +335,33 @@ class ControllerPlanner:
         if rule is BlendRule.NONE:
             return t_b, None
         if rule is BlendRule.REPLAN:
-            def viol_lam(lams):
-                out = []
-                for lam in np.atleast_1d(lams):
-                    c = check(nxt.profile if lam == 1.0 else nxt.profile.scaled_in_time(lam))
-                    out.append(c.violation(c.samples([t_b]), 0))
-                return np.array(out)
-
-            f1 = float(viol_lam(1.0)[0])
-            if f1 <= 0:
-                return t_b, None
-            f4 = float(viol_lam(4.0)[0])
-            if f4 <= 0:  # one stretch a check: one bisection level a pass, with the probes
-                lam = _refine(viol_lam, 1.0, 4.0, f1, f4, 1e-9, 1)
-                return t_b, replace(nxt, profile=nxt.profile.scaled_in_time(lam), lam=nxt.lam * lam,
-                                    adaptation="blend-time-scale")
+            stretched = _replanned(check, nxt, t_b)
+            if stretched is not None:  # the plan itself where it holds unstretched: no replacement
+                return t_b, (None if stretched is nxt else stretched)
             # no stretch suffices: postpone as with "delay"
+        return self._delayed_start(check(nxt.profile), t_b, seg_end), None
 
-        # The blend may start at θ (0: earliest, 1: exact stop) when every later start is also
-        # admissible: scan down from the exact stop (θ = 1 − 2^-j, j = 10 … 1, then 0) to the first
-        # violation, then refine that crossing.  (The admissible set can have holes; taking its top
-        # component keeps the travel time continuous in the targets.)
-        c = check(nxt.profile)
+    def _delayed_start(self, c: "_BlendCheck", t_b: float, seg_end: float) -> float:
+        """The earliest start [s] of the next segment from which the blend ``c`` holds for that start and
+        every later one (``delay``), between ``t_b`` (the approximation point) and ``seg_end`` (the
+        exact stop).
+
+        The blend may start at θ (0: earliest, 1: exact stop) when every later start is also
+        admissible: scan down from the exact stop (θ = 1 − 2^-j, j = 10 … 1, then 0) to the first
+        violation, then refine that crossing.  (The admissible set can have holes; taking its top
+        component keeps the travel time continuous in the targets.)  The kinematic limits first, exactly
+        and many starts a pass (cheap: no torques); then one torque check of the kinematically admissible
+        scan starts and of the kinematic crossing; only where the torques break a limit there is the
+        crossing refined with torques, above it.  (Bisection passes with false-position probes,
+        :func:`_refine`.)"""
         span = seg_end - t_b
-        theta = np.array([1.0] + [1.0 - 0.5**j for j in range(10, 0, -1)] + [0.0])
-        # 1e-6 of the blend window: far below the optimizer's finite-difference scale
-        xtol, levels = 1e-6, self._bisection_levels
+        theta = _SCAN_THETA
+        xtol, levels = BLEND_XTOL, self._bisection_levels
+        known: dict = {}  # θ → its kinematic violation, for the torque batch
 
         def values(xs):  # the full check's violations (torques where the kinematics hold)
             smp = c.samples(t_b + np.asarray(xs) * span)
             return [c.violation(smp, j) for j in range(len(xs))]
-
-        def signs(xs):  # the same, as the signs the reference bisection asks for
-            v = values(xs)
-            return lambda j: v[j] > 0
-
-        known: dict = {}  # θ → its kinematic violation, for the torque batch
 
         def kinematic(xs):  # the exact kinematic check alone
             xs = np.asarray(xs, dtype=float)
@@ -383,24 +369,10 @@ class ControllerPlanner:
             known.update(zip(xs.tolist(), v.tolist()))
             return v
 
-        if not self._kinematics_first:  # the reference: every step checks the torques too
-            scan = c.samples(t_b + theta * span)
-            i = next((j for j in range(theta.size) if c.violation(scan, j) > 0), None)
-            if i is None:
-                return t_b, None
-            if i == 0:
-                return seg_end, None
-            return t_b + _bisect(signs, theta[i], theta[i - 1], xtol, levels) * span, None
-
-        # The kinematic limits first, exactly and many starts a pass (cheap: no torques); then one
-        # torque check of the kinematically admissible scan starts and of the kinematic crossing;
-        # only where the torques break a limit there is the crossing refined with torques, above it.
-        # (Bisection passes with false-position probes, :func:`_refine`: within xtol of the crossing
-        # as the plain bisection, on another point of that tolerance.)
         kin = kinematic(theta)
         ik = next((j for j in range(theta.size) if kin[j] > 0), None)
         if ik == 0:  # even the exact stop breaks a limit (an earlier segment still moving): no blend
-            return seg_end, None
+            return seg_end
         if ik is None:
             pts = theta
         else:
@@ -408,13 +380,13 @@ class ControllerPlanner:
                            (theta[ik + 1], kin[ik + 1]) if ik + 1 < theta.size else None)
             pts = np.append(theta[:ik], th_k)
         if c.target is None:  # kinematic limits only
-            return (t_b if ik is None else t_b + th_k * span), None
+            return t_b if ik is None else t_b + th_k * span
         smp = c.samples(t_b + pts * span, [known[x] for x in pts.tolist()])
         it = next((j for j in range(pts.size) if c.violation(smp, j) > 0), None)
         if it is None:
-            return t_b + pts[-1] * span, None
+            return t_b + pts[-1] * span
         if it == 0:
-            return seg_end, None
+            return seg_end
         # a scan start above the crossing breaks a torque limit, or the crossing itself does: refine
         # between it and the point above it
         below = (pts[it + 1], c.violation(smp, it + 1)) if it + 1 < pts.size and pts[it + 1] < pts[it] else None
@@ -422,7 +394,7 @@ class ControllerPlanner:
         near = _NEAR_KINEMATIC_CROSSING if it == pts.size - 1 and ik is not None else ()
         th = _refine(values, pts[it], pts[it - 1], c.violation(smp, it), c.violation(smp, it - 1), xtol,
                      self._torque_bisection_levels, below, near)
-        return t_b + th * span, None
+        return t_b + th * span
 
     # ------------------------------------------------------------------ sequence
     def plan(self, robot: Robot, start, motions: Sequence[Motion]) -> PlanResult:
@@ -491,41 +463,31 @@ class ControllerPlanner:
                           extra={"segments": plans})
 
 
-def _bisect(signs, bad: float, good: float, xtol: float, levels_per_pass: int = 1) -> float:
-    """The admissible end of a bracket [bad, good] (either order), bisected below ``xtol``: the
-    reference search of the comparison tests (the planner itself uses :func:`_refine`).
+#: the blend search's scan from the exact stop down: θ = 1, 1 − 2^-j (j = 10 … 1), 0
+_SCAN_THETA = np.array([1.0] + [1.0 - 0.5**j for j in range(10, 0, -1)] + [0.0])
+#: the blend search's tolerance [share of the blend window]: far below the optimizer's finite-difference scale
+BLEND_XTOL = 1e-6
 
-    ``signs(xs)`` prepares points xs (J,) and returns ``is_bad(j)``, True where point j violates;
-    ``bad`` violates, ``good`` does not.  Returns the bisection's admissible end (within ``xtol`` of a
-    crossing).  With ``levels_per_pass`` L > 1 each call of ``signs`` prepares the 2^L − 1 points
-    that split the bracket into 2^L equal parts and the bisection's next L steps are followed on
-    them: the same result up to rounding (every point the bisection could visit is prepared), and
-    only the L points on the bisection's path are asked.
 
-    Bisection, not Brent's method: the violation of a blend is a maximum over samples, so its slope
-    jumps where the binding sample changes (often at the crossing itself: on the admissible side a
-    plateau just below zero where a motion runs at its own limit, on the other the superposition's
-    rising peak), and it jumps where a velocity reversal enters the window.  On the benchmark's
-    blends Brent's method took 4–37 evaluations after the scan, bisection a fixed 9–19.
-    """
-    width = abs(good - bad)
-    while width > xtol:
-        levels = 1
-        while levels < levels_per_pass and width / 2.0**levels > xtol:
-            levels += 1
-        n = 2**levels
-        xs = bad + (good - bad) * (np.arange(1, n) / n)
-        is_bad = signs(xs)
-        lo, hi = 0, n
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if is_bad(mid - 1):
-                lo = mid
-            else:
-                hi = mid
-        bad, good = (xs[lo - 1] if lo > 0 else bad), (xs[hi - 1] if hi < n else good)
-        width = abs(good - bad)
-    return good
+def _replanned(check, nxt: _SegPlan, t_b: float) -> _SegPlan | None:
+    """``replan``: the next segment's plan stretched in time by the least λ in (1, 4] for which the blend
+    ``check(profile)`` started at ``t_b`` holds; ``nxt`` itself where it holds at λ = 1, None where no
+    λ ≤ 4 suffices (the caller then postpones the start)."""
+    def viol_lam(lams):
+        out = []
+        for lam in np.atleast_1d(lams):
+            c = check(nxt.profile if lam == 1.0 else nxt.profile.scaled_in_time(lam))
+            out.append(c.violation(c.samples([t_b]), 0))
+        return np.array(out)
+
+    f1 = float(viol_lam(1.0)[0])
+    if f1 <= 0:
+        return nxt
+    f4 = float(viol_lam(4.0)[0])
+    if f4 > 0:
+        return None
+    lam = _refine(viol_lam, 1.0, 4.0, f1, f4, 1e-9, 1)  # one stretch a check: one bisection level a pass
+    return replace(nxt, profile=nxt.profile.scaled_in_time(lam), lam=nxt.lam * lam, adaptation="blend-time-scale")
 
 
 def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: float, levels: int,
@@ -543,7 +505,7 @@ def _refine(values, bad: float, good: float, f_bad: float, f_good: float, xtol: 
     position would stall); where that falls outside the bracket, it is the bracket's false-position
     point.  The new bracket is the last sign change before the good end among all the points (the top
     crossing they resolve), so it shrinks by at least 2^L a pass, and to 2 d where the estimate is
-    good.  A NaN counts as admissible, as in :func:`_bisect`.  ``beyond``: (point, violation) of a
+    good.  A NaN counts as admissible.  ``beyond``: (point, violation) of a
     violating point beyond the bad end, if known (the first pass's extrapolation).  ``near_bad``:
     fractions of the bracket from the bad end where the first pass also looks (where the crossing is
     expected close to the bad end).
