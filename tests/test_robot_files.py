@@ -304,3 +304,16 @@ def test_regression_signed_limit_beyond_its_magnitude_names_both_signs():
     with pytest.raises(RobotFileError, match=r"axes\[0\]\.min_deg = -1e\+308 deg: A1 lower limit is beyond ±36000 deg "
                                              r"\(accepted: -36000 to 36000 deg; -1\.74533e\+306 rad after conversion"):
         robot_from_dict(d, DATA_DIR / "kr210.toml")
+
+
+@pytest.mark.parametrize("urdf", ["\\u0000", "kr210\\u0000.urdf", "", "   "])
+def test_regression_urdf_path_with_a_nul_or_empty_is_a_robot_file_error(tmp_path, urdf):
+    """Fuzz (issue 23): an embedded NUL in the URDF path reached os.stat as ValueError (exit 3)."""
+    from viaopt.errors import RobotFileError
+    from viaopt.robot import load_robot
+
+    src = (Path(__file__).resolve().parents[1] / "viaopt" / "robot" / "data" / "kr210.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(src.replace('urdf = "kr210.urdf"', f'urdf = "{urdf}"', 1))
+    with pytest.raises(RobotFileError, match="urdf"):
+        load_robot(robot_file=bad)

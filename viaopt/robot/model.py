@@ -694,6 +694,8 @@ def _line_of(lines: dict[str, int], key: str) -> int | None:
 
 def _urdf_path(r: _Reader, base: Path) -> Path:
     spec = r.str("urdf")
+    if not spec.strip() or any(ord(ch) < 32 for ch in spec):
+        raise r.fail("urdf", f"= {spec!r}: not a file path (empty, or a control character such as NUL)")
     if spec.startswith("dist:"):
         # dist:<installed distribution>:<path inside it>, e.g. a URDF that the example-robot-data
         # wheel ships under cmeel.prefix/share (nothing is downloaded)
