@@ -159,6 +159,55 @@ def _connect(scheduler):
                          f"{SCHEDULER_TIMEOUT_S} s ({type(e).__name__}: {e})") from None
 
 
+def _store_result(job, r: dict, out_dir: Path, cache: Path) -> dict:
+    """A finished job's result: its program (and ``.dat``) written under ``out_dir`` (a write error is
+    this program's error; the batch goes on), cached unless it failed (failures are retried)."""
+    src = r.pop("src", None)
+    r["out"] = None
+    if src is not None:
+        target = out_dir / job.relative
+        files = {target: src}
+        for name, data in job.files.items():  # the program's .dat beside it
+            if name.startswith("program/") and name != job.program_name:
+                files[target.with_name(Path(name).name)] = data
+        try:
+            write_all_or_none(files)
+            r["out"] = str(target)
+        except InputError as e:
+            r["error"] = str(e)
+    r["cached"] = False
+    if r.get("error") is None:
+        atomic_write_text(cache / f"{job.key()}.json", json.dumps(r))
+    return r
+
+
+def _run_jobs(jobs, todo: list[int], scheduler, workers: int):
+    """``(index, result)`` of each job in ``todo`` as it finishes: on a Dask cluster (``scheduler``), in
+    ``workers`` local processes, or in this process."""
+    if scheduler is not None:
+        from dask.distributed import as_completed
+
+        client, own = _connect(scheduler)
+        try:
+            futs = {client.submit(run_job, jobs[i], pure=False): i for i in todo}
+            for fut in as_completed(futs):
+                yield futs[fut], fut.result()
+        finally:
+            if own:
+                client.close()
+    elif workers > 1 and len(todo) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+        from concurrent.futures import as_completed as cf_done
+
+        with ProcessPoolExecutor(workers) as ex:
+            futs = {ex.submit(run_job, jobs[i]): i for i in todo}
+            for fut in cf_done(futs):
+                yield futs[fut], fut.result()
+    else:
+        for i in todo:
+            yield i, run_job(jobs[i])
+
+
 def run_batch(root, out_dir, objective: str, robot=None, robot_file=None, options: dict | None = None,
               workers: int = 2, scheduler=None, dats=(),
               progress: Callable[[int, int, str], None] | None = None) -> dict:
@@ -197,50 +246,14 @@ def run_batch(root, out_dir, objective: str, robot=None, robot_file=None, option
 
     def finish(i, r):
         nonlocal done
-        src = r.pop("src", None)
-        r["out"] = None
-        if src is not None:
-            target = out_dir / jobs[i].relative
-            files = {target: src}
-            for name, data in jobs[i].files.items():  # the program's .dat beside it
-                if name.startswith("program/") and name != jobs[i].program_name:
-                    files[target.with_name(Path(name).name)] = data
-            try:
-                write_all_or_none(files)
-                r["out"] = str(target)
-            except InputError as e:  # reported for this program; the batch goes on
-                r["error"] = str(e)
-        r["cached"] = False
-        results[i] = r
-        if r.get("error") is None:  # failures are retried on the next run
-            atomic_write_text(cache / f"{jobs[i].key()}.json", json.dumps(r))
+        results[i] = _store_result(jobs[i], r, out_dir, cache)
         done += 1
         if progress:
             progress(done, len(jobs), jobs[i].relative)
 
     if todo:
-        if scheduler is not None:
-            from dask.distributed import as_completed
-
-            client, own = _connect(scheduler)
-            try:
-                futs = {client.submit(run_job, jobs[i], pure=False): i for i in todo}
-                for fut in as_completed(futs):
-                    finish(futs[fut], fut.result())
-            finally:
-                if own:
-                    client.close()
-        elif workers > 1 and len(todo) > 1:
-            from concurrent.futures import ProcessPoolExecutor
-            from concurrent.futures import as_completed as cf_done
-
-            with ProcessPoolExecutor(workers) as ex:
-                futs = {ex.submit(run_job, jobs[i]): i for i in todo}
-                for fut in cf_done(futs):
-                    finish(futs[fut], fut.result())
-        else:
-            for i in todo:
-                finish(i, run_job(jobs[i]))
+        for i, r in _run_jobs(jobs, todo, scheduler, workers):
+            finish(i, r)
     ordered = [results[i] for i in range(len(jobs))]
     return {"results": ordered, "cached": sum(1 for r in ordered if r.get("cached")),
             "computed": sum(1 for r in ordered if not r.get("cached")),
