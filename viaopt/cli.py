@@ -143,23 +143,10 @@ def evaluate(program: Path = typer.Argument(..., help="KRL program (.src)."),
              json_out: bool = JsonOpt):
     """Plan a program like the controller: travel time [s] and grid energy [J] per motion."""
     def body():
-        from .app import evaluate_program, load_program, trace_csv
-        from .app.evaluate import DT_RANGE
-        from .app.optimize import check_range
-        from .fileio import write_all_or_none
-        from .planning.select import planner_from_name
+        from .app.evaluate import evaluate_command
 
-        check_range("--dt", dt, *DT_RANGE, " s")
         rb = _robot(robot, robot_file, payload)
-        prog = load_program(program, rb, dat or [], routine=routine, strict=strict)
-        pl = planner_from_name(planner, sync)
-        try:
-            ev = evaluate_program(prog, rb, pl, dt)
-        except PlanningError as e:
-            raise InputError(f"{program}: cannot be run on {rb.name} within its limits: {e}") from None
-        if trace:
-            write_all_or_none({trace: trace_csv(ev, rb.dof).encode()})
-        d = {"robot": rb.name, **ev.as_dict(), "planner": planner, "axis_names": [a.name for a in rb.axes]}
+        d, ev = evaluate_command(program, rb, planner, sync, dt, dat or [], routine, strict, trace)
         if json_out:
             return _emit(d)
         out_console.print(txt.evaluation_table(d, f"{program} on {rb.name} ({planner} planner)"))
@@ -199,8 +186,7 @@ def optimize(program: Path = typer.Argument(..., help="KRL program (.src)."),
     program is read back and re-evaluated, and only its figures are reported."""
     def body():
         from .app import load_program, optimization_dict, optimize_program
-        from .app.optimize import build_options, check_targets, output_files
-        from .fileio import write_all_or_none
+        from .app.optimize import build_options, check_targets, write_outputs
         from .planning.select import planner_from_name
 
         check_targets(program, out, in_place, (report, figures))
@@ -212,12 +198,9 @@ def optimize(program: Path = typer.Argument(..., help="KRL program (.src)."),
             res = optimize_program(prog, rb, opts, planner_from_name("controller", sync), motion=motion_number,
                                    progress=bar)
         d = optimization_dict(res, rb.energy.P_hold_W, robot=rb)
-        target = (program if in_place else out) if res.src_bytes is not None else None
         d.update(robot=rb.name, robot_key=robot, robot_file=str(robot_file) if robot_file else None, sync=sync,
-                 tube_m=tube, dat=[str(x) for x in dat or []], routine=routine, strict=strict, payload_kg=payload,
-                 out=str(target) if target else None, report=str(report) if report else None)
-        files = output_files(res, d, program, out, in_place, report, figures, rb, tube)
-        d["written"] = [str(p) for p in write_all_or_none(files)]
+                 tube_m=tube, dat=[str(x) for x in dat or []], routine=routine, strict=strict, payload_kg=payload)
+        d["written"] = write_outputs(res, d, program, out, in_place, report, figures, rb, tube)
         if json_out:
             _emit(d)
         else:
@@ -305,18 +288,16 @@ def export(program: Path = typer.Argument(..., help="KRL program (.src)."),
 @app.command("identify-friction")
 def identify_friction_cmd(
         trace: Path = typer.Argument(..., help="RTDE log, or CSV: t [s], q1..qn [rad], tau_meas1..n [N·m] or current1..n [A]."),
-        robot: Optional[str] = RobotOpt, robot_file: Optional[Path] = RobotFileOpt,
-        payload: Optional[float] = PayloadOpt,
+        robot: Optional[str] = RobotOpt, robot_file: Optional[Path] = RobotFileOpt, payload: Optional[float] = PayloadOpt,
         torque_constant: Optional[float] = typer.Option(None, "--torque-constant", help="Torque constant [N·m/A]."),
         band: Optional[float] = typer.Option(None, "--band", help="Fit per motor-temperature band of this width [°C]."),
         write: Optional[Path] = typer.Option(None, "--write", help="Drive file to update or create (comments kept)."),
         json_out: bool = JsonOpt):
-    """Identify Coulomb [N·m] and viscous [N·m·s/rad] motor-side friction per axis by least squares."""
+    """Identify Coulomb [N·m] and viscous [N·m·s/rad] motor-side friction per axis (bounded least squares, both >= 0)."""
     def body():
         from .app.measure import friction_command
 
-        rb = _robot(robot, robot_file, payload)
-        d = friction_command(rb, trace, torque_constant, band, write)
+        d = friction_command(rb := _robot(robot, robot_file, payload), trace, torque_constant, band, write)
         if json_out:
             return _emit(d)
         out_console.print(txt.friction_table(d["fits"], f"friction identified from {trace.name} ({rb.name}, motor side)"))
@@ -450,8 +431,7 @@ def _main(version: bool = typer.Option(False, "--version", callback=_version, is
 def main(argv: list[str] | None = None):
     """Console-script entry point: ``--debug`` anywhere, usage errors as exit 2 (JSON with ``--json``)."""
     args = list(sys.argv[1:] if argv is None else argv)
-    STATE["debug"] = "--debug" in args
-    STATE["json"] = "--json" in args
+    STATE["debug"], STATE["json"] = "--debug" in args, "--json" in args
     args = [a for a in args if a != "--debug"]
     try:
         rv = app(args, standalone_mode=False, prog_name="viaopt")

@@ -205,3 +205,27 @@ def trace_csv(evaluation: ProgramEvaluation, n_axes: int) -> str:
                        + [f"{en.p_dc[k]:.6g}", f"{en.p_grid[k]:.6g}", f"{en.p_r[k]:.6g}", str(s.phase[k])])
         offset += ev.travel_time_s
     return buf.getvalue()
+
+
+def evaluate_command(program, robot, planner_name: str, sync, dt: float, dats=(), routine=None, strict=False,
+                     trace=None) -> tuple[dict, ProgramEvaluation]:
+    """``viaopt evaluate``: the program read for ``robot``, planned by the planner named ``planner_name``
+    (``sync`` its synchronization, None: the robot's) at sample spacing ``dt`` [s], the trace CSV written
+    to ``trace`` when given.  Returns the JSON dict and the evaluation; a program the robot cannot run
+    within its limits is an :class:`~viaopt.errors.InputError` naming it."""
+    from ..errors import InputError, PlanningError
+    from ..fileio import write_all_or_none
+    from ..optimize.core import check_range
+    from ..planning.select import planner_from_name
+    from .program import load_program
+
+    check_range("--dt", dt, *DT_RANGE, " s")
+    prog = load_program(program, robot, dats, routine=routine, strict=strict)
+    try:
+        ev = evaluate_program(prog, robot, planner_from_name(planner_name, sync), dt)
+    except PlanningError as e:
+        raise InputError(f"{program}: cannot be run on {robot.name} within its limits: {e}") from None
+    if trace:
+        write_all_or_none({trace: trace_csv(ev, robot.dof).encode()})
+    d = {"robot": robot.name, **ev.as_dict(), "planner": planner_name, "axis_names": [a.name for a in robot.axes]}
+    return d, ev

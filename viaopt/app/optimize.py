@@ -457,6 +457,18 @@ def output_files(res: ProgramOptimization, d: dict, program, out, in_place: bool
     return files
 
 
+def write_outputs(res: ProgramOptimization, d: dict, program, out, in_place: bool, report, figures, rb,
+                  tube_m: float) -> list[str]:
+    """Every output of ``viaopt optimize`` written together or not at all (:func:`output_files`), ``d``'s
+    ``out`` and ``report`` filled in first (the report shows them); returns the written paths."""
+    from ..fileio import write_all_or_none
+
+    target = (program if in_place else out) if res.src_bytes is not None else None
+    d.update(out=str(target) if target else None, report=str(report) if report else None)
+    files = output_files(res, d, program, out, in_place, report, figures, rb, tube_m)
+    return [str(p) for p in write_all_or_none(files)]
+
+
 def check_targets(program, out, in_place: bool, others=()) -> None:
     """InputError before any work when the outputs would replace the input or cannot replace it
     (``others``: the report and figures paths, which may never be the program or its data file)."""
