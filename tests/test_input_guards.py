@@ -232,3 +232,10 @@ def test_regression_program_override_in_a_with_list_is_refused_too(tmp_path, cap
     code, _, err = cli(capsys, "evaluate", p, "--robot", "kr210")
     assert code == 2
     assert f"{p}:5:1: $OV_PRO = 50 %" in err
+
+
+def test_regression_a_motion_too_long_to_plan_is_named_by_its_line(tmp_path, capsys):
+    p = program(tmp_path, "crawl", HOME, "$VEL_AXIS[1]=0.001", "$ACC_AXIS[1]=0.001", NEXT)
+    code, _, err = cli(capsys, "evaluate", p, "--robot", "kr210")
+    assert code == 2
+    assert "line 7 would last" in err and "motion 1" not in err
