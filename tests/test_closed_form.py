@@ -124,3 +124,13 @@ def test_closed_form_collinear_blend_starts_half_way(pendulum, acc_limit):
     _, qd, qdd, _ = res.trajectory.at_full(t)
     assert np.abs(qd).max() <= pendulum.v_max[0] * (1 + 1e-9)
     assert np.abs(qdd).max() <= pendulum.a_max[0] * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("x,text", [(-0.04, "0.0 %"), (0.04, "0.0 %"), (-0.0, "0.0 %"), (0.05001, "+0.1 %"),
+                                    (-7.67, "-7.7 %"), (12.1, "+12.1 %")])
+def test_closed_form_signed_percent_has_no_signed_zero(x, text):
+    from viaopt.report.numbers import change_percent, signed_percent
+
+    assert signed_percent(x) == text
+    assert change_percent(2.916, 2.917) == "0.0 %" and change_percent(8997.0, 9744.0) == "-7.7 %"
+    assert change_percent(1.0, 0.0) is None

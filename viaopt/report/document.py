@@ -10,6 +10,7 @@ from __future__ import annotations
 import difflib
 import html
 
+from .numbers import change_percent
 from .html import BAR_PARTS, FIGURES, MotionFigures, _holds, _mpl, _svg, path_deviation_m
 
 esc = html.escape
@@ -85,7 +86,7 @@ class _Numbers:
 
 
 def _pct(new, old) -> str:
-    return f"{100 * (new / old - 1):+.1f} %" if old else ""
+    return change_percent(new, old) or ""
 
 
 def _axis(names: list, i: int) -> str:

@@ -6,6 +6,8 @@ from __future__ import annotations
 import csv
 import io
 
+from .numbers import change_percent
+
 TRAJECTORIES_DEG = {
     "T1": ([0.0, -5.0, 0.0, 0.0, 0.0, 0.0], [0.0, -140.0, 0.0, 0.0, 0.0, 0.0]),
     "T2": ([-150.0, -5.0, -90.0, -45.0, -50.0, -45.0], [-150.0, -90.0, 90.0, 180.0, 125.0, 120.0]),
@@ -43,7 +45,7 @@ INITIAL = {k: (v["init"][0], float(v["init"][1])) for k, v in PAPER.items()}
 
 
 def _pct(x, ref):
-    return "" if x is None or ref is None else f"{100 * (x / ref - 1):+.1f} %"
+    return "" if x is None or ref is None else (change_percent(x, ref) or "")
 
 
 def to_markdown(result: dict) -> str:

@@ -12,6 +12,8 @@ from pathlib import Path
 from rich.table import Table
 from rich.text import Text
 
+from .numbers import change_percent, signed_percent
+
 
 def _axis(i, names=None) -> str:
     """Axis number i (1-based) by the robot's own name (A1 …, J1 … for a UR); "–" for none."""
@@ -59,7 +61,7 @@ def evaluation_notes(d: dict) -> list[str]:
 
 
 def _pct(new: float, old: float) -> str:
-    return f"{100 * (new / old - 1):+.1f} %" if old else "n/a"
+    return change_percent(new, old) or "n/a"
 
 
 def optimization_lines(d: dict) -> list[str]:
@@ -133,7 +135,7 @@ def finite(x):
 def calibration_table(d: dict, title: str) -> Table:
     """Per measured program: measured time and energy and the fit's and cross-validation's errors."""
     def pct(x):
-        return "–" if x is None else f"{x:+.1f} %"
+        return "–" if x is None else signed_percent(x)
 
     t = Table(title=title)
     for col in ("program", "t meas [s]", "Δt fit", "Δt cv", "E meas [J]", "ΔE fit", "ΔE cv"):
