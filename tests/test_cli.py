@@ -153,3 +153,11 @@ def test_cli_usage_errors_exit_2_without_a_traceback(args, expected):
     j = viaopt(*args, "--json")
     assert j.returncode == 2
     assert json.loads(j.stdout)["error"]["kind"] == "usage" and expected in json.loads(j.stdout)["error"]["message"]
+
+
+@pytest.mark.slow
+def test_regression_piped_tables_are_not_cut():
+    """make demo's output was piped to 80 columns: "torque accelerat…"."""
+    r = viaopt("evaluate", "examples/T1.src", "--robot", "kr210")
+    assert r.returncode == 0, r.stderr
+    assert "torque acceleration-scale" in r.stdout and "…" not in r.stdout

@@ -26,8 +26,8 @@ from .report import console, text as txt
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   help="viaopt: cheaper or faster robot PTP motions by adding via-points (SI inside; "
                        "degrees, % and m at the edges).")
-err = Console(stderr=True, markup=False, highlight=False)
-out_console = Console(markup=False, highlight=False)
+err = Console(stderr=True, markup=False, highlight=False, width=None if sys.stderr.isatty() else 240)
+out_console = Console(markup=False, highlight=False, width=None if sys.stdout.isatty() else 240)  # piped: uncut
 STATE = {"debug": False, "json": False}
 CPUS = min(2, os.cpu_count() or 1)
 
