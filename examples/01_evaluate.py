@@ -22,8 +22,9 @@ motions = [motion(prog.motions[k].target_rad, prog.motions[k].vel_percent, prog.
                   prog.motions[k].approximate, prog.motions[k].cptp_percent) for k in chain[1:]]
 plan = ControllerPlanner().plan(robot, start, motions)
 ev = evaluate_trajectory(robot, plan.trajectory, dt=0.004)
-for m in plan.motions:
-    print(f"motion {m.index + 1}: {m.duration:.3f} s, limited by A{m.limiting_axis} ({m.limit}, {m.adaptation})")
+for k, m in zip(chain[1:], plan.motions):  # numbered as `viaopt evaluate` numbers them: the program's k-th motion
+    print(f"motion {k + 1} (line {prog.motions[k].line}): {m.duration:.3f} s, limited by A{m.limiting_axis} "
+          f"({m.limit}, {m.adaptation})")
 print(f"travel time {ev.travel_time_s:.3f} s, grid energy {ev.energy_J:.0f} J, "
       f"brake resistor {ev.energy.E_resistor_J:.0f} J, peak grid power {ev.energy.p_grid.max() / 1e3:.1f} kW")
 print("largest torque ratio per axis:", np.round(np.max(np.abs(ev.samples.tau) / robot.max_motor_torque, axis=0), 3))

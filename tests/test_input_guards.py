@@ -239,3 +239,10 @@ def test_regression_a_motion_too_long_to_plan_is_named_by_its_line(tmp_path, cap
     code, _, err = cli(capsys, "evaluate", p, "--robot", "kr210")
     assert code == 2
     assert "line 7 would last" in err and "motion 1" not in err
+
+
+@pytest.mark.slow
+def test_regression_optimize_without_out_says_that_nothing_was_written(capsys):
+    code, _, err = cli(capsys, "optimize", ROOT / "examples" / "T1.src", "--robot", "kr210")
+    assert code == 0, err
+    assert "nothing written: --out OUT.src" in err

@@ -87,6 +87,9 @@ def optimization_lines(d: dict) -> list[str]:
     ini, opt = d["initial"], d["optimized"]
     out.append(f"program: {ini['travel_time_s']:.3f} → {opt['travel_time_s']:.3f} s, {ini['energy_J']:.0f} → "
                f"{opt['cycle_energy_J']:.0f} J at equal time (the written program, read back and re-evaluated)")
+    if d.get("written") == [] and any(m["improved"] for m in d["motions"]):
+        out.append("nothing written: --out OUT.src (or --in-place) writes the optimized program, --report OUT.html "
+                   "the report")
     return out
 
 
