@@ -145,21 +145,27 @@ def test_copper_losses_option_adds_i2r():
                                np.sum(R * (tau / kt) ** 2, axis=1), rtol=1e-12)
 
 
-@pytest.mark.slow
-def test_identify_friction_cli_on_a_csv_trace_with_text_columns(tmp_path):
-    r = load_robot(robot_file=UR3E)
+def _friction_trace(tmp_path, r, viscous_Nms: float):
+    """A trace CSV (t, q, tau_meas, phase) of sine motions of robot ``r`` with Coulomb friction 0.01 N·m
+    and the given viscous coefficient [N·m·s/rad] on the motor side."""
     t = np.linspace(0, 4, 800)
     q = 0.8 * np.sin(np.outer(t, [1.0, 1.2, 0.9, 1.5, 1.3, 1.7]))
     qd = np.gradient(q, t, axis=0)
     qdd = np.gradient(qd, t, axis=0)
     u = r.gear_ratio
     tau = dyn.gear_torques(r, q, qd, qdd) / u + r.rotor_inertia * u * qdd + 0.01 * np.tanh(u * qd / 0.5) \
-        + 1e-4 * u * qd
+        + viscous_Nms * u * qd
     cols = ["t"] + [f"q{i + 1}" for i in range(6)] + [f"tau_meas{i + 1}" for i in range(6)] + ["phase"]
     rows = [",".join(cols)] + [",".join([f"{t[k]:.6f}"] + [f"{x:.9g}" for x in q[k]] + [f"{x:.9g}" for x in tau[k]]
                                         + ["MOTION"]) for k in range(t.size)]
     f = tmp_path / "trace.csv"
     f.write_text("\n".join(rows) + "\n")
+    return f
+
+
+@pytest.mark.slow
+def test_identify_friction_cli_on_a_csv_trace_with_text_columns(tmp_path):
+    f = _friction_trace(tmp_path, load_robot(robot_file=UR3E), viscous_Nms=1e-4)
     out = subprocess.run([sys.executable, "-m", "viaopt.cli", "identify-friction", str(f), "--robot-file", str(UR3E),
                           "--json"], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
@@ -216,19 +222,7 @@ def test_regression_identify_friction_never_returns_negative_friction(tmp_path):
     from viaopt.app.measure import friction_command
 
     r = load_robot(robot_file=UR3E)
-    t = np.linspace(0, 4, 800)
-    q = 0.8 * np.sin(np.outer(t, [1.0, 1.2, 0.9, 1.5, 1.3, 1.7]))
-    qd = np.gradient(q, t, axis=0)
-    qdd = np.gradient(qd, t, axis=0)
-    u = r.gear_ratio
-    tau = dyn.gear_torques(r, q, qd, qdd) / u + r.rotor_inertia * u * qdd + 0.01 * np.tanh(u * qd / 0.5) \
-        - 1e-4 * u * qd
-    cols = ["t"] + [f"q{i + 1}" for i in range(6)] + [f"tau_meas{i + 1}" for i in range(6)] + ["phase"]
-    rows = [",".join(cols)] + [",".join([f"{t[k]:.6f}"] + [f"{x:.9g}" for x in q[k]] + [f"{x:.9g}" for x in tau[k]]
-                                        + ["MOTION"]) for k in range(t.size)]
-    f = tmp_path / "trace.csv"
-    f.write_text("\n".join(rows) + "\n")
-    fits = friction_command(r, f)["fits"]
+    fits = friction_command(r, _friction_trace(tmp_path, r, viscous_Nms=-1e-4))["fits"]
     assert len(fits) == 6
     for x in fits:
         assert x["coulomb_Nm"] >= 0.0 and x["viscous_Nms"] >= 0.0, x
