@@ -123,7 +123,8 @@ def _percent(values: np.ndarray, path, line: int, what: str, notes: list[str]) -
 def adapt(prog: Program) -> tuple[tuple[Chain, ...], tuple[dict, ...], tuple[str, ...]]:
     """The chains, not-evaluated motions and assumptions of a read program (see module docstring)."""
     notes: list[str] = list(prog.assumptions)
-    for where, value in prog.program_overrides:
+    if prog.program_overrides:  # the first one the walk met
+        where, value = prog.program_overrides[0]
         raise InputError(f"{where}: $OV_PRO = {value:g} %: viaopt plans at 100 % program override only (the cycle "
                          "time and energy it reports are those of production speed); remove the line or set "
                          "$OV_PRO = 100 to evaluate the program")

@@ -102,18 +102,17 @@ def piecewise_times(events, dt: float, still=()) -> np.ndarray:
 
         raise InputError(f"sample spacing dt = {dt} s and event times must be finite and positive")
     lengths = np.diff(ev)
-    wanted = np.ceil(lengths / dt)
+    standing = np.zeros(lengths.shape, dtype=bool)  # pieces inside a hold: one interval each
     for t0, t1 in still:
-        wanted[(ev[:-1] >= t0) & (ev[1:] <= t1)] = 1.0
-    total = float(np.sum(wanted))
+        standing |= (ev[:-1] >= t0) & (ev[1:] <= t1)
+    total = float(np.sum(np.where(standing, 1.0, np.ceil(lengths / dt))))
     if total > MAX_SAMPLES:
         from ..errors import PlanningError
 
         raise PlanningError(f"a {ev[-1] - ev[0]:.6g} s trajectory at dt = {dt:g} s needs {total:.3g} samples: at most "
                             f"{MAX_SAMPLES} are evaluated (use a larger dt or shorter holds)")
     counts = np.maximum(1, np.ceil(lengths / dt - 1e-9).astype(int))
-    for t0, t1 in still:
-        counts[(ev[:-1] >= t0) & (ev[1:] <= t1)] = 1
+    counts[standing] = 1
     # sample j of piece i (of c_i intervals) at ev_i + L_i (j / c_i), all pieces at once
     piece = np.repeat(np.arange(counts.size), counts)
     c = counts[piece]
