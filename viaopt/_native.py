@@ -36,7 +36,7 @@ if os.environ.get("VIAOPT_KERNELS", "1") == "0":
     absent = "viaopt._kernels is switched off (VIAOPT_KERNELS=0)"
 
 __all__ = ["absent", "axis_array", "bus_power", "blend_kinematic", "blend_peaks", "blend_samples", "chain_samples",
-           "drive_arrays", "enabled", "grid_parts", "kernels", "line_gear", "line_root", "line_root_python",
+           "drive_arrays", "enabled", "grid_parts", "kernels", "line_gear", "line_ratio_at", "line_root", "line_root_python",
            "line_table", "line_worst", "motor_torques", "sample_grid", "scale_columns", "subtract_counterbalance", "superpose",
            "time_at_position", "urdf_inputs"]
 
@@ -500,7 +500,16 @@ def line_worst(ratio, phases: tuple, il: float) -> tuple[float, int]:
                                      il, *ratio.m)
         return (r, axis) if r >= ratio.end[0] else ratio.end
     S = _profile_samples(ratio.J, *phases, *ratio.m)
-    s, sd, sdd = S[:, 0], S[:, 1], S[:, 2]
+    best = line_ratio_at(ratio, S[:, 0], S[:, 1], S[:, 2], il)
+    return best if best[0] >= ratio.end[0] else ratio.end
+
+
+def line_ratio_at(ratio, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray, il: float = 1.0) -> tuple[float, int]:
+    """(worst torque ratio, axis) of a segment (``controller._LineRatio`` ``ratio``, its tables from
+    :func:`line_table`) at the path states ``s``, ``ṡ`` [1/s], ``s̈`` [1/s²] (N,) of any profile, stretched
+    in time by 1/``il``: the gear torques over their limits and the motor torques (with the Coulomb
+    friction's ``tanh``) over theirs, from the tables.  NumPy only (no kernel: the filtered profiles'
+    path, :class:`~viaopt.planning.profiles.FilteredProfile`, and :func:`line_worst`'s fallback)."""
     K = ratio.K
     x = s * (K - 1)
     i = x.astype(np.intp)
@@ -528,8 +537,7 @@ def line_worst(ratio, phases: tuple, il: float) -> tuple[float, int]:
     y[:, n:] += ratio.coulomb * np.tanh(np.multiply.outer(sd, ratio.omega_s))
     np.abs(y, out=y)
     k = int(y.argmax())
-    best = (float(y.flat[k]), k % (2 * n) % n)
-    return best if best[0] >= ratio.end[0] else ratio.end
+    return float(y.flat[k]), k % (2 * n) % n
 
 
 def _profile_samples(J: float, Tj: float, Tc: float, Tv: float, m_short: int, m_long: int) -> np.ndarray:

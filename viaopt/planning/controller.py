@@ -56,7 +56,8 @@ from ..modes import Adaptation, BlendRule, Sync, parse_enum
 from ..robot import dynamics as dyn
 from ..robot.model import Robot
 from .. import _native
-from .profiles import LIMIT_RANGE, Profile, TimeSyncProfile, double_s, double_s_phases, time_synchronized
+from .profiles import (LIMIT_RANGE, Profile, TimeSyncProfile, double_s, double_s_phases, filtered_trapezoid,
+                       time_synchronized)
 from .trajectory import (
     MAX_MOTION_S,
     Hold,
@@ -135,6 +136,7 @@ class ControllerOptions:
     blend_acceleration_limit: bool | None = None
     temperature_C: float | None = None
     blend_rule: BlendRule | None = None
+    ptp_filter_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -247,16 +249,24 @@ class ControllerPlanner:
             rj = np.where(mov, jmax / d, np.inf)
         V, A, J = float(rv.min()), float(ra.min()), float(rj.min())
         iv, ia, ij = int(rv.argmin()), int(ra.argmin()), int(rj.argmin())
+        flt = self.filter_s(robot)
         if (self.options.sync or robot.sync) == Sync.TIME:
+            if flt > 0.0:
+                raise PlanningError(f"a PTP setpoint filter ({flt * 1000:g} ms) is modelled with phase "
+                                    "synchronization only: set [controller] sync = \"phase\" or no filter")
             return self._plan_time_sync(robot, q_a, dq, rv, ra, rj, mov)
         # an error names the axis whose limit is out of range (the leading axis where none is)
         named = next((k for x, k in ((V, iv), (A, ia), (J, ij)) if not LIMIT_RANGE[0] <= x <= LIMIT_RANGE[1]), iv)
-        base = double_s(1.0, V, A, J, f"A{named + 1}")
-        leading = iv if base.durations[3] > 0 else ia
-        kin_limit, kin_axis = _kinematic_limit(base, iv, ia, ij)
+        if flt > 0.0:
+            base = filtered_trapezoid(1.0, V, A, flt, f"A{named + 1}")
+        else:
+            base = double_s(1.0, V, A, J, f"A{named + 1}")
+        kin_limit = base.shaped_by()
+        leading = iv if (base.setpoint[1] if flt > 0.0 else base.durations[3]) > 0 else ia
+        kin_axis = {"velocity": iv, "acceleration": ia}.get(kin_limit, ij)
         coeffs = self._line_coefficients(robot, np.asarray(q_a, float), dq)
         fast = _LineRatio(robot, dq, coeffs, V, A, J, self.options.samples_per_phase,
-                          self.options.samples_per_long_phase, self.options.temperature_C)
+                          self.options.samples_per_long_phase, self.options.temperature_C, flt)
         r1, ax1 = fast.acc(1.0)
         if self.options.policy is Adaptation.NONE:
             return _SegPlan(q_a, dq, base, coeffs, leading + 1, kin_limit, "none", kin_axis + 1, 1.0, 1.0, r1)
@@ -274,18 +284,23 @@ class ControllerPlanner:
                 f"of the motion from {np.round(np.degrees(q_a), 2).tolist()} deg: payload too heavy for this pose")
 
         roots = (lambda lo, hi: fast.root("acc", lo, hi, target), lambda lo, hi: fast.root("time", lo, hi, target))
-        how, prof, kappa, lam = _adapt(base, lambda kappa: double_s(1.0, V, A * kappa, J),
+        how, prof, kappa, lam = _adapt(base, fast.profile,
                                        lambda kappa: fast.acc(kappa)[0] - target,
                                        lambda lam: fast.time(lam)[0] - target, ax1, *roots)
         ratio, axis = fast.acc(kappa) if how == "acceleration-scale" else fast.time(lam)
         return _SegPlan(q_a, dq, prof, coeffs, leading + 1, "torque", how, axis + 1, kappa, lam, ratio)
+
+    def filter_s(self, robot: Robot) -> float:
+        """The PTP setpoint filter's length [s] this planner plans ``robot`` with (0: none)."""
+        f = self.options.ptp_filter_s
+        return float(getattr(robot, "ptp_filter_s", 0.0) if f is None else f)
 
     def _plan_time_sync(self, robot: Robot, q_a, dq, rv, ra, rj, mov) -> _SegPlan:
         """plan_segment for ``sync = "time"``: the same adaptation policy on time-synchronized profiles."""
         base = time_synchronized(rv, ra, rj, mov)
         lead = base.lead
         lp = base.profiles[lead]
-        kin_limit = "velocity" if lp.durations[3] > 1e-12 else "acceleration" if lp.durations[1] > 1e-12 else "jerk"
+        kin_limit = lp.shaped_by()
         target = self.options.torque_target
         r1, ax1 = self._torque_ratio(robot, dq, None, base, q_a)
         if self.options.policy is Adaptation.NONE or r1 <= target:
@@ -439,7 +454,7 @@ class ControllerPlanner:
             lead_this = float(np.abs(p.dq).max())
             lead_next = float(np.abs(nxt.dq).max())
             r = min(m.cptp_percent / 200.0, 0.5 * lead_next / lead_this)
-            t_b = t + p.profile.time_at_position(1.0 - r)
+            t_b = t + p.profile.setpoint_time_at_position(1.0 - r)
             nm = motions[k + 1]
             vlim = robot.v_max * np.maximum(m.vel_percent, nm.vel_percent) / 100.0 * (1 + 1e-9)
             alim = robot.a_max * np.maximum(m.acc_percent, nm.acc_percent) / 100.0 * (1 + 1e-9)
@@ -730,11 +745,17 @@ class _LineRatio:
         Samples per jerk phase and per constant-acceleration or cruise phase.
     temperature_C : float or None
         Motor temperature for the friction [°C].
+    filter_s : float
+        PTP setpoint filter length [s]; > 0: the profiles are filtered trapezoids
+        (:func:`~viaopt.planning.profiles.filtered_trapezoid`, J unused), whose samples the tables map
+        by :func:`viaopt._native.line_ratio_at` (the time stretch rebuilds the profile: the filter's
+        length stays) and whose roots :func:`_brent` finds.
     """
 
     def __init__(self, robot: Robot, dq: np.ndarray, coeffs: dyn.LineCoefficients, V: float, A: float, J: float,
-                 m_short: int, m_long: int, temperature_C: float | None):
+                 m_short: int, m_long: int, temperature_C: float | None, filter_s: float = 0.0):
         self.V, self.A, self.J = V, A, J
+        self.filter_s = filter_s
         self.m = (m_short, m_long)
         n = dq.size
         self.n = n
@@ -755,12 +776,30 @@ class _LineRatio:
         """The root of ``acc(x)[0] − target`` (``mode`` "acc") or ``time(x)[0] − target`` ("time") in
         [lo, hi] (xtol = rtol = 1e-12): :func:`viaopt._native.line_root`, compiled the root finder and the
         ratio in one call, the root :func:`_brent` finds on these methods, bit for bit."""
+        if self.filter_s > 0.0:
+            worst = self.acc if mode == "acc" else self.time
+            return _brent(lambda x: worst(x)[0] - target, lo, hi, *_ROOT_TOLERANCES)
         return _native.line_root(self, mode, lo, hi, target, _ROOT_TOLERANCES, _brent)
 
+    def profile(self, kappa: float) -> Profile:
+        """The profile with the accelerations scaled by κ: ``double_s(1, V, A κ, J)``, or with a filter
+        ``filtered_trapezoid(1, V, A κ, T_f)``."""
+        if self.filter_s > 0.0:
+            return filtered_trapezoid(1.0, self.V, self.A * kappa, self.filter_s)
+        return double_s(1.0, self.V, self.A * kappa, self.J)
+
+    def _filtered_worst(self, prof: Profile) -> tuple[float, int]:
+        """(worst ratio, axis) of a filtered profile over its phase-locked samples (end included)."""
+        s, sd, sdd, _ = prof.at(_phase_locked_times(prof, *self.m))
+        return _native.line_ratio_at(self, s, sd, sdd)
+
     def acc(self, kappa: float) -> tuple[float, int]:
-        """(worst ratio, axis) of ``double_s(1, V, A κ, J)``."""
+        """(worst ratio, axis) of :meth:`profile` (κ)."""
         out = self.memo_acc.get(kappa)
         if out is None:
+            if self.filter_s > 0.0:
+                out = self.memo_acc[kappa] = self._filtered_worst(self.profile(kappa))
+                return out
             phases = double_s_phases(1.0, self.V, self.A * kappa, self.J)[:3]
             if kappa == 1.0:
                 self.base_phases = phases
@@ -771,6 +810,10 @@ class _LineRatio:
         """(worst ratio, axis) of the base profile stretched in time by λ (``scaled_in_time``)."""
         out = self.memo_time.get(lam)
         if out is None:
+            if self.filter_s > 0.0:
+                prof = filtered_trapezoid(1.0, self.V / lam, self.A / lam**2, self.filter_s)
+                out = self.memo_time[lam] = self._filtered_worst(prof)
+                return out
             if self.base_phases is None:
                 self.acc(1.0)
             out = self.memo_time[lam] = _native.line_worst(self, self.base_phases, 1.0 / lam)
@@ -907,15 +950,6 @@ def _phase_locked_times(prof: Profile, m_short: int, m_long: int) -> np.ndarray:
     tb = prof.boundaries
     d = np.diff(tb)
     return np.concatenate([tb[idx] + d[idx] * frac, tb[-1:]])
-
-
-def _kinematic_limit(p: Profile, iv: int, ia: int, ij: int) -> tuple[str, int]:
-    """Which kinematic limit shapes a profile: cruise → velocity, plateau → acceleration, else jerk."""
-    if p.durations[3] > 1e-12:
-        return "velocity", iv
-    if p.durations[1] > 1e-12:
-        return "acceleration", ia
-    return "jerk", ij
 
 
 def plan(robot: Robot, start, motions: Sequence[Motion], **options) -> PlanResult:

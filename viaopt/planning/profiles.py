@@ -44,6 +44,9 @@ class Profile:
         Reached peak velocity and acceleration.
     limits : tuple
         The (V, A, J) limits it was planned with.
+    jerks : ndarray, (7,), optional
+        Each phase's jerk [unit/s³] where it is not the double S's ``[+J, 0, −J, 0, −J, 0, +J]``
+        (a :class:`FilteredProfile`); None: the double S's.
     """
 
     distance: float
@@ -52,6 +55,7 @@ class Profile:
     v_peak: float
     a_peak: float
     limits: tuple[float, float, float]
+    jerks: np.ndarray | None = None
 
     @property
     def duration(self) -> float:
@@ -76,7 +80,7 @@ class Profile:
             tb = np.empty(8)
             tb[0] = 0.0
             np.cumsum(self.durations, out=tb[1:])
-            j = _SIGNS * self.jerk
+            j = _SIGNS * self.jerk if self.jerks is None else np.asarray(self.jerks, dtype=float)
             # the recurrences in Python floats (the same IEEE operations as on numpy scalars, faster)
             jl, dl = j.tolist(), np.asarray(self.durations, dtype=float).tolist()
             p0, v0, a0 = [], [], []
@@ -151,6 +155,129 @@ class Profile:
         """The same path stretched in time by ``lam`` (> 1 is slower): limits (V/λ, A/λ², J/λ³)."""
         V, A, J = self.limits
         return double_s(self.distance, V / lam, A / lam**2, J / lam**3)
+
+    def setpoint_time_at_position(self, p: float) -> float:
+        """When the planner's setpoint reaches position p [s]: :meth:`time_at_position` (no filter
+        between the setpoint and the motion)."""
+        return self.time_at_position(p)
+
+    def shaped_by(self) -> str:
+        """The kinematic limit that shapes the profile: ``"velocity"`` (it cruises), ``"acceleration"``
+        (a constant-acceleration plateau, no cruise) or ``"jerk"`` (neither)."""
+        if self.durations[3] > 1e-12:
+            return "velocity"
+        if self.durations[1] > 1e-12:
+            return "acceleration"
+        return "jerk"
+
+
+@dataclass(frozen=True)
+class FilteredProfile(Profile):
+    """A trapezoidal velocity profile (the planner's setpoint: acceleration ±A or 0, cruise at V)
+    passed through the controller's PTP setpoint filter, a moving average of length ``filter_s``.
+
+    The moving average of a piecewise-constant acceleration is piecewise linear: each acceleration step
+    ΔA at time tᵢ becomes a ramp of jerk ΔA / T_f over [tᵢ, tᵢ + T_f].  So the filtered motion is exactly
+    a profile of seven constant-jerk phases between the eight times {tᵢ, tᵢ + T_f} (the four steps of the
+    trapezoid at 0, T_a, T_a + T_c and 2 T_a + T_c), with jerk the sum of the ramps active in the phase
+    (2 ΔA/T_f where two ramps overlap: a short cruise).  It lasts ``T_f`` longer than the setpoint,
+    reaches no higher velocity or acceleration, and its jerk is at most 2 A / T_f.
+
+    Attributes
+    ----------
+    filter_s : float
+        Filter length T_f [s] (KR C4 ``$DEF_FLT_PTP``, read as milliseconds).
+    setpoint : tuple of float
+        ``(T_a, T_c, A)``: the trapezoid's acceleration and cruise durations [s] and its acceleration.
+    """
+
+    filter_s: float = 0.0
+    setpoint: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def scaled_in_time(self, lam: float) -> "FilteredProfile":
+        """The setpoint stretched in time by ``lam`` (V/λ, A/λ²), filtered by the same filter (so the
+        motion is not a plain stretch of this one: the filter's length stays)."""
+        V, A, _ = self.limits
+        return filtered_trapezoid(self.distance, V / lam, A / lam**2, self.filter_s)
+
+    def setpoint_time_at_position(self, p: float) -> float:
+        """When the setpoint trapezoid (before the filter) reaches position p ∈ [0, distance] [s]
+        (closed form)."""
+        Ta, Tc, A = self.setpoint
+        if p <= 0.0:
+            return 0.0
+        d = self.distance
+        if p >= d:
+            return 2.0 * Ta + Tc
+        ramp = 0.5 * A * Ta * Ta  # distance of one ramp
+        if p <= ramp:
+            return math.sqrt(2.0 * p / A)
+        if p <= d - ramp:
+            return Ta + (p - ramp) / (A * Ta)
+        return 2.0 * Ta + Tc - math.sqrt(2.0 * max(d - p, 0.0) / A)
+
+    def shaped_by(self) -> str:
+        """``"velocity"`` where the setpoint cruises, else ``"acceleration"`` (the jerk is the filter's)."""
+        return "velocity" if self.setpoint[1] > 1e-12 else "acceleration"
+
+
+#: longest PTP setpoint filter accepted [s]
+MAX_FILTER_S = 10.0
+
+
+def filtered_trapezoid(distance: float, V: float, A: float, filter_s: float,
+                       axis: str | None = None) -> FilteredProfile:
+    """The time-optimal trapezoidal setpoint over ``distance`` with limits V, A (> 0), through a moving
+    average of length ``filter_s`` [s] (> 0): see :class:`FilteredProfile`.
+
+    The setpoint: ``T_a = V/A`` and cruise ``T_c = distance/V − V/A`` where the distance allows V
+    (``distance ≥ V²/A``), else the triangle ``T_a = sqrt(distance/A)``, ``T_c = 0``.  The filtered
+    profile lasts ``2 T_a + T_c + filter_s``, continuous in every argument.
+
+    Raises
+    ------
+    ProfileLimitError
+        A distance or limit outside :data:`LIMIT_RANGE`, a filter length outside (0, MAX_FILTER_S], or a
+        profile longer than :data:`MAX_PROFILE_S`; the message names ``axis`` when given.
+    """
+    lo, hi = LIMIT_RANGE
+    if not (lo <= distance <= hi and lo <= V <= hi and lo <= A <= hi):
+        raise _limit_error(distance, V, A, 1.0, axis)
+    if not 0.0 < filter_s <= MAX_FILTER_S:
+        where = f"axis {axis}: " if axis else ""
+        raise ProfileLimitError(f"{where}PTP filter length {filter_s!r} s: must be in (0, {MAX_FILTER_S:g}] s")
+    if distance * A >= V * V:
+        Ta = V / A
+        Tc = distance / V - Ta
+    else:
+        Ta = math.sqrt(distance / A)
+        Tc = 0.0
+    Tc = max(Tc, 0.0)
+    if not 2.0 * Ta + Tc + filter_s <= MAX_PROFILE_S:
+        where = f"axis {axis}: " if axis else ""
+        raise ProfileLimitError(
+            f"{where}a profile over {distance:g} with limits V = {V:g}, A = {A:g} would last "
+            f"{2.0 * Ta + Tc + filter_s:.4g} s, more than {MAX_PROFILE_S:g} s: check the robot's "
+            "velocity and acceleration limits and $VEL_AXIS/$ACC_AXIS")
+    steps = (0.0, Ta, Ta + Tc, 2.0 * Ta + Tc)
+    jumps = (A / filter_s, -A / filter_s, -A / filter_s, A / filter_s)  # each step's ramp jerk
+    bounds = sorted(steps + tuple(t + filter_s for t in steps))
+    durations = np.diff(bounds)
+    np.maximum(durations, 0.0, out=durations)
+    jerks = np.zeros(7)
+    for k in range(7):
+        if durations[k] > 0.0:
+            mid = bounds[k] + 0.5 * durations[k]
+            jerks[k] = sum(j for t, j in zip(steps, jumps) if t <= mid < t + filter_s)
+    # the ramps give the same acceleration on either side of a tie in the bounds: its phase has no length
+    prof = FilteredProfile(distance=float(distance), durations=durations, jerk=float(np.abs(jerks).max()),
+                           v_peak=0.0, a_peak=0.0, limits=(float(V), float(A), float(A / filter_s)), jerks=jerks,
+                           filter_s=float(filter_s), setpoint=(float(Ta), float(Tc), float(A)))
+    _, _, _, _, a0 = prof._state()
+    _, v_mid, _, _ = prof.at(0.5 * prof.duration)  # symmetric and unimodal: the peak in the middle
+    object.__setattr__(prof, "v_peak", float(v_mid))
+    object.__setattr__(prof, "a_peak", float(np.abs(a0).max()))  # piecewise linear: peaks at phase starts
+    return prof
 
 
 def _phase_polynomials(rows, tc):
@@ -342,6 +469,14 @@ class TimeSyncProfile:
     def time_at_position(self, p: float) -> float:
         """When the leading axis reaches the share p of its travel [s]."""
         return self.profiles[self.lead].time_at_position(p)
+
+    def setpoint_time_at_position(self, p: float) -> float:
+        """:meth:`time_at_position` (no filter between the setpoint and the motion)."""
+        return self.time_at_position(p)
+
+    def shaped_by(self) -> str:
+        """The kinematic limit that shapes the leading axis' profile (:meth:`Profile.shaped_by`)."""
+        return self.profiles[self.lead].shaped_by()
 
     def scaled_in_time(self, lam: float) -> "TimeSyncProfile":
         return TimeSyncProfile(tuple(p.scaled_in_time(lam) if p is not None else None for p in self.profiles),
