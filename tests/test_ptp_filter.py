@@ -182,3 +182,20 @@ def test_closed_form_filter_with_time_synchronization_is_refused(pendulum):
 
     with pytest.raises(PlanningError, match="phase"):
         plan(pendulum, np.zeros(1), [motion(np.radians([20.0]))], sync="time", ptp_filter_s=0.2)
+
+
+@pytest.mark.parametrize("cptp,dq_deg,next_deg,apo_deg,share", [
+    # without $APO_DIS_PTP: CPTP % of half the motion
+    (100, [60, 10], [60, 0], None, 0.5), (50, [60, 10], [60, 0], None, 0.25),
+    # KUKA's rule: CPTP % of 90°, on the axis furthest in units of its $APO_DIS_PTP, never before half way
+    (50, [120, 10], [120, 0], [90, 90], 45 / 120), (100, [120, 10], [120, 0], [90, 90], 0.5),
+    (20, [60, 10], [60, 0], [90, 90], 18 / 60), (50, [30, 80], [80, 0], [90, 45], 22.5 / 80),
+    # at most half of the next motion (here 40° against 120°)
+    (100, [120, 0], [40, 0], [90, 90], 20 / 120)])
+def test_closed_form_approximation_share(cptp, dq_deg, next_deg, apo_deg, share):
+    """The blend's earliest start by hand: the share of this motion left to go when the next starts."""
+    from viaopt.planning.controller import approximation_share
+
+    apo = None if apo_deg is None else np.radians(apo_deg)
+    got = approximation_share(np.radians(dq_deg), np.radians(next_deg), cptp, apo)
+    assert got == pytest.approx(share, rel=1e-12)

@@ -15,8 +15,10 @@
   terms drive the violation, a uniform time scaling λ of the segment is also tried and the
   faster admissible one is taken.  Each segment is adapted on its own.
 * Approximation ``C_PTP``: the next motion may start when the remaining distance of this one
-  is ``CPTP % × ½`` of its distance (100 % = half way), and at most half of the next
-  motion's distance (both measured on the leading axis, in s).  The two profiles are
+  is ``CPTP % × ½`` of its distance (100 % = half way), or, where the robot gives ``$APO_DIS_PTP``,
+  ``CPTP %`` of that distance on the leading axis but never before half way, and at most half of the
+  next motion's distance (both measured on the leading axis, in s; :func:`approximation_share`).  With
+  a PTP setpoint filter these distances are the setpoint's.  The two profiles are
   superposed.  If the blend would break a velocity, acceleration or torque limit, its start is
   delayed until it holds for that start and every later one.  "Every later one" is checked at
   the exact stop and the starts 1 − 2^-j of the way from the approximation point to it (j = 10 …
@@ -451,9 +453,7 @@ class ControllerPlanner:
             # approximation: earliest start of the next segment
             if not (1.0 <= m.cptp_percent <= 100.0):
                 raise PlanningError(f"$APO.CPTP = {m.cptp_percent:g} %: must be in [1, 100]")
-            lead_this = float(np.abs(p.dq).max())
-            lead_next = float(np.abs(nxt.dq).max())
-            r = min(m.cptp_percent / 200.0, 0.5 * lead_next / lead_this)
+            r = approximation_share(p.dq, nxt.dq, m.cptp_percent, getattr(robot, "apo_dis_ptp_rad", None))
             t_b = t + p.profile.setpoint_time_at_position(1.0 - r)
             nm = motions[k + 1]
             vlim = robot.v_max * np.maximum(m.vel_percent, nm.vel_percent) / 100.0 * (1 + 1e-9)
@@ -476,6 +476,36 @@ class ControllerPlanner:
                 max_torque_ratio=p.ratio, blend_overlap_s=float(overlaps[k])))
         return PlanResult(trajectory=traj, motions=tuple(reports), planner=self.name,
                           extra={"segments": plans})
+
+
+def approximation_share(dq: np.ndarray, dq_next: np.ndarray, cptp_percent: float,
+                        apo_dis_rad: Sequence[float] | None) -> float:
+    """Where a C_PTP blend may start at the earliest: the share r of this motion's path left to go [-].
+
+    Without an approximation distance (``apo_dis_rad`` None), ``$APO.CPTP`` % of half the motion
+    (100 % = half way, KUKA's KSS 8 reading).  With one (``$APO_DIS_PTP`` [rad] per axis), KUKA's
+    documented rule: the blend starts when the leading axis is ``$APO.CPTP`` % of its ``$APO_DIS_PTP``
+    from the via-point, never before the middle of the motion; the leading axis here is the one with the
+    largest distance in units of its ``$APO_DIS_PTP``.  Either way at most half of the next motion's
+    distance (on the largest-moving axes): the blend ends inside the next motion's first half.
+
+    Parameters
+    ----------
+    dq, dq_next : ndarray, (n,)
+        This and the next motion's displacement [rad].
+    cptp_percent : float
+        ``$APO.CPTP`` of this motion [%], in [1, 100].
+    apo_dis_rad : sequence of float or None
+        ``$APO_DIS_PTP`` per axis [rad] (> 0).
+    """
+    lead_this = float(np.abs(dq).max())
+    lead_next = float(np.abs(dq_next).max())
+    if apo_dis_rad is None:
+        share = cptp_percent / 200.0
+    else:
+        rel = float((np.abs(dq) / np.asarray(apo_dis_rad, dtype=float)).max())  # distance in $APO_DIS_PTP
+        share = min(cptp_percent / 100.0 / rel, 0.5)
+    return min(share, 0.5 * lead_next / lead_this)
 
 
 #: the blend search's scan from the exact stop down: θ = 1, 1 − 2^-j (j = 10 … 1), 0
@@ -957,4 +987,4 @@ def plan(robot: Robot, start, motions: Sequence[Motion], **options) -> PlanResul
     return ControllerPlanner(ControllerOptions(**options)).plan(robot, start, motions)
 
 
-__all__ = ["ControllerOptions", "ControllerPlanner", "plan"]
+__all__ = ["ControllerOptions", "ControllerPlanner", "approximation_share", "plan"]
