@@ -216,3 +216,46 @@ def test_calibration_options_validate_names_the_field_or_the_flag():
         CalibrationOptions(max_nfev=0).validate(OPTION_FLAGS)
     with pytest.raises(InputError, match=r"^--sync/--blend-rule: "):
         CalibrationOptions(planner={"sync": "both"}).validate(OPTION_FLAGS)
+
+
+def test_identifiability_two_steps_recover_the_filter_and_torque_from_times_then_losses_from_energies(tmp_path,
+                                                                                                   kr210):
+    """Synthetic measurements of a planner with a 200 ms PTP setpoint filter and A2's peak motor torque
+    ×1.15, and P_l,DC ×1.25: step 1 fits the filter and the torque to the travel times alone, step 2
+    P_l,DC to the energies alone from step 1's file; both recovered (no noise), and the result lists
+    the steps' parameters in order."""
+    from viaopt.calibrate import calibrate_in_steps
+
+    names = ["ptp_filter", "motor_A2", "P_l_DC"]
+    x_true = [0.2, np.log(1.15), np.log(1.25)]  # the filter's coordinate in s
+    table = _synthesize(tmp_path, kr210, names, x_true, ["T1_init.src", "T2_init.src", "T3_init.src"])
+    # a weak prior (σ = 5 on the coordinates: ×e^5, 5 s), so that noise-free data recover the truth
+    steps = [CalibrationOptions(parameters=["ptp_filter", "motor_A2"], residuals="time", workers=1, max_nfev=30,
+                                prior_sigma=5.0),
+             CalibrationOptions(parameters=["P_l_DC"], residuals="energy", workers=1, max_nfev=30, prior_sigma=5.0)]
+    res = calibrate_in_steps(table, kr210, steps)
+    assert [p.name for p in res.parameters] == ["ptp_filter", "motor_A2", "P_l_DC"]
+    got = {p.name: p.value for p in res.parameters}
+    start = tomllib.loads(START.read_text())
+    assert got["ptp_filter"] == pytest.approx(200.0, abs=0.5)
+    assert got["motor_A2"] == pytest.approx(start["axes"][1]["max_motor_torque_Nm"] * 1.15, rel=0.002)
+    assert got["P_l_DC"] == pytest.approx(start["energy"]["P_l_DC_W"] * 1.25, rel=0.005)
+    assert res.doc["controller"]["ptp_filter_ms"] == pytest.approx(got["ptp_filter"])
+    for rf in res.fit:
+        assert abs(rf.time_error_percent) < 0.2 and abs(rf.energy_error_percent) < 0.5
+
+
+def test_time_only_fit_ignores_the_energies(tmp_path, kr210):
+    """residuals="time": the energies of the table do not move the fit (a table with every energy
+    doubled fits to the same parameters bit for bit)."""
+    names = ["motor_A2"]
+    table = _synthesize(tmp_path, kr210, names, [np.log(1.1)], ["T1_init.src", "T3_init.src"])
+    text = table.read_text().splitlines()
+    doubled = [text[0]] + [",".join(c if k != 2 else repr(2 * float(c)) for k, c in enumerate(line.split(",")))
+                           for line in text[1:]]
+    other = tmp_path / "doubled.csv"
+    other.write_text("\n".join(doubled) + "\n")
+    opts = CalibrationOptions(parameters=names, residuals="time", workers=1, max_nfev=20)
+    a, b = calibrate(table, kr210, opts), calibrate(other, kr210, opts)
+    assert a.parameters[0].value == b.parameters[0].value
+    assert b.fit[0].energy_error_percent < -40  # the doubled energies are predicted, not fitted

@@ -3,7 +3,8 @@ optionally a power trace): bounded least squares with a prior pull to the start 
 per-parameter bound hits and uncertainties, cross-validation by group, and a calibrated drive
 file written with the start file's comments and the fit's provenance.
 
-Entry point: :func:`calibrate` → :class:`CalibrationResult`; :func:`write_robot_file`."""
+Entry points: :func:`calibrate` → :class:`CalibrationResult`; :func:`calibrate_in_steps` (e.g. the planner
+from the travel times, then the energy parameters from the energies); :func:`write_robot_file`."""
 
 from .fit import (
            CalibrationOptions,
@@ -11,6 +12,7 @@ from .fit import (
            ParameterResult,
            RowFit,
            calibrate,
+           calibrate_in_steps,
 )
 from .measurements import Measurement, read_measurements
 from .parameters import DEFAULT_PARAMETERS, ParameterSet
@@ -25,6 +27,7 @@ __all__ = [
            "ParameterSet",
            "RowFit",
            "calibrate",
+           "calibrate_in_steps",
            "read_measurements",
            "render_robot_file",
            "write_robot_file",

@@ -15,8 +15,13 @@ the Jacobian at the solution: the posterior covariance ``(JᵀJ)⁻¹`` of the i
 (data and prior rows); a parameter whose posterior standard deviation is more than
 ``identifiable_ratio`` (default 0.5) of its prior's is reported as not identified by the data.
 
-Cross-validation: for each group g the same fit, from the same start, on the rows outside g
-only; the rows of g are then predicted with that fit.  The held-out rows' measured figures never
+Steps (:func:`calibrate_in_steps`): a fit may match the travel times alone, the energies alone or
+both (``residuals``); a two-step identification fits the planner's parameters to the travel times
+(a time error is a planner error: no energy parameter can fix it), then the energy parameters to the
+energies from the drive file the first step fitted.
+
+Cross-validation: for each group g the same fit (every step of it), from the same start, on the rows
+outside g only; the rows of g are then predicted with that fit.  The held-out rows' measured figures never
 enter the fit that predicts them (the residuals of a fold are built from its training rows only).
 """
 
@@ -40,6 +45,8 @@ from .parameters import DEFAULT_PARAMETERS, ParameterSet
 
 #: the largest iteration budget of one least-squares solve
 MAX_NFEV = 10000
+#: what a fit may match (:attr:`CalibrationOptions.residuals`)
+RESIDUALS = ("both", "time", "energy")
 
 
 @dataclass(frozen=True)
@@ -77,6 +84,11 @@ class CalibrationOptions:
     peak_power_limit_W : float or None
         A one-sided datum on the largest grid power over the rows [W] (e.g. the paper's ~20 kW peak
         for its KR 210, Fig. 5): residual ``max(0, P_peak / limit − 1) / peak_power_sigma``.
+    residuals : str
+        Which measured figures the fit matches: ``"both"`` (default: travel times and energies, traces,
+        the peak-power datum), ``"time"`` (travel times only: a planner identified from the times,
+        which no energy parameter can fix) or ``"energy"`` (energies, traces and the peak-power datum:
+        the energy parameters with the planner fixed).  See :func:`calibrate_in_steps`.
     """
 
     parameters: Sequence[str] = tuple(DEFAULT_PARAMETERS)
@@ -94,6 +106,7 @@ class CalibrationOptions:
     identifiable_ratio: float = 0.5
     peak_power_limit_W: float | None = None
     peak_power_sigma: float = 0.05
+    residuals: str = "both"
 
     def validate(self, names: dict[str, str] | None = None) -> CalibrationOptions:
         """These options, checked: an InputError naming the first field out of its range (as ``names``
@@ -110,6 +123,8 @@ class CalibrationOptions:
             raise InputError(f"{name('planner')}: {e}") from None
         if not (isinstance(self.max_nfev, int) and 1 <= self.max_nfev <= MAX_NFEV):
             raise InputError(f"{name('max_nfev')} = {self.max_nfev}: must be in [1, {MAX_NFEV}]")
+        if self.residuals not in RESIDUALS:
+            raise InputError(f"{name('residuals')} = {self.residuals!r}: must be one of {', '.join(RESIDUALS)}")
         if not (isinstance(self.workers, int) and self.workers >= 1):
             raise InputError(f"{name('workers')} = {self.workers}: must be a whole number ≥ 1")
         for f in ("time_sigma", "energy_sigma", "trace_sigma", "prior_sigma", "peak_power_sigma", "dt", "diff_step",
@@ -263,18 +278,22 @@ class _Problem:
 
     def residual_from(self, x: np.ndarray, preds: list[tuple]) -> np.ndarray:
         o = self.opts
+        times, energies = o.residuals != "energy", o.residuals != "time"
         r = []
         for i, (t, e, _pk, tr, _err) in zip(self.idx, preds):
             m = self.rows[i]
-            if t is None:  # not plannable: a 100 % error on both figures
-                r += [1.0 / o.time_sigma, 1.0 / o.energy_sigma]
-                if m.trace_t is not None:
+            if t is None:  # not plannable: a 100 % error on every figure fitted
+                r += [1.0 / o.time_sigma] * times + [1.0 / o.energy_sigma] * energies
+                if m.trace_t is not None and energies:
                     r += [1.0 / o.trace_sigma / math.sqrt(24)] * 24
                 continue
-            r += [(t / m.travel_time_s - 1.0) / o.time_sigma, (e / m.energy_J - 1.0) / o.energy_sigma]
-            if tr is not None:
-                r += list(tr / o.trace_sigma)
-        if o.peak_power_limit_W:
+            if times:
+                r.append((t / m.travel_time_s - 1.0) / o.time_sigma)
+            if energies:
+                r.append((e / m.energy_J - 1.0) / o.energy_sigma)
+                if tr is not None:
+                    r += list(tr / o.trace_sigma)
+        if o.peak_power_limit_W and energies:
             peak = max([pk for _t, _e, pk, _tr, _err in preds if pk is not None], default=0.0)
             r.append(max(0.0, peak / o.peak_power_limit_W - 1.0) / o.peak_power_sigma)
         return np.concatenate([np.asarray(r, float), np.asarray(x, float) / o.prior_sigma])
@@ -340,16 +359,90 @@ def calibrate(measurements_path: str | Path | Sequence[Measurement], robot, opti
     InputError
         Bad table (``file:line`` and field), unknown parameter or bounds.
     """
+    return calibrate_in_steps(measurements_path, robot, [options or CalibrationOptions()], progress, robot_doc)
+
+
+def calibrate_in_steps(measurements_path: str | Path | Sequence[Measurement], robot,
+                       steps: Sequence[CalibrationOptions], progress: Callable[[str], None] | None = None,
+                       robot_doc: dict | None = None) -> CalibrationResult:
+    """Fit a robot's drive data in steps, each from the drive file the step before fitted: e.g. the
+    planner's parameters from the travel times alone (``residuals="time"``), then the energy parameters
+    from the energies with the planner fixed (``residuals="energy"``).
+
+    Cross-validation (the first step's ``cv`` column) runs every step on a fold's training rows, each
+    step from the fold's own result of the step before, and predicts the held-out rows with the last:
+    no held-out figure enters any step that predicts it.
+
+    Parameters
+    ----------
+    measurements_path, robot, progress, robot_doc
+        As for :func:`calibrate`.
+    steps : sequence of CalibrationOptions
+        One per step (each checked by :meth:`CalibrationOptions.validate`); ``workers`` and ``cv`` are
+        the first step's.
+
+    Returns
+    -------
+    CalibrationResult
+        The steps' parameters in order, the last step's in-sample and cross-validated rows, success if
+        every step's solver succeeded, their messages and evaluations together, the last step's cost.
+    """
     import tomllib
 
     pin_blas_threads()  # the least squares in this process on one BLAS thread, as the optimizer's solve
-    opts = (options or CalibrationOptions()).validate()
+    steps = [s.validate() for s in steps]
+    if not steps:
+        raise InputError("no calibration step")
+    first = steps[0]
     rows = list(measurements_path) if not isinstance(measurements_path, (str, Path)) else \
-        read_measurements(measurements_path, robot, group_column=opts.cv or "group")
+        read_measurements(measurements_path, robot, group_column=first.cv or "group")
     if not rows:
         raise InputError("no measurement rows")
     path = Path(robot.source)
     doc = robot_doc if robot_doc is not None else tomllib.loads(path.read_text(encoding="utf-8"))
+    all_idx = list(range(len(rows)))
+    params, not_ident, messages, success, nfev, xs = [], [], [], True, 0, []
+    d, sol, preds = doc, None, None
+    for k, opts in enumerate(steps):
+        label = "fit" if len(steps) == 1 else f"fit, step {k + 1} ({opts.residuals})"
+        pset, sol, J, preds, n = _fit(d, path, rows, all_idx, opts, progress, label, report=True)
+        p_k, ni_k = _parameter_report(pset, sol.x, J, len(J) - len(pset), opts)
+        params += p_k
+        not_ident += ni_k
+        messages.append(str(sol.message))
+        success = success and bool(sol.status > 0)
+        nfev += n
+        xs.append(sol.x)
+        d = pset.apply(sol.x)
+    fit = _rowfits(rows, all_idx, preds)
+    cv: list = []
+    if first.cv:
+        groups = list(dict.fromkeys(r.group for r in rows))
+        if len(groups) < 2:
+            raise InputError(f"cross-validation by group needs at least two groups, found {groups}")
+        for g in groups:
+            train = [i for i in all_idx if rows[i].group != g]
+            test = [i for i in all_idx if rows[i].group == g]
+            dg = doc
+            for k, opts in enumerate(steps):
+                label = f"cv without {g}" if len(steps) == 1 else f"cv without {g}, step {k + 1}"
+                pset_g, sol_g, _, _, _ = _fit(dg, path, rows, train, opts, progress, label)
+                dg = pset_g.apply(sol_g.x)
+            last = steps[-1]
+            held = ParameterSet(dg, [], {})
+            cv.extend(zip(test, _rowfits(rows, test, _predict_rows(held, path, [rows[i] for i in test],
+                                                                  last.planner, last.dt, np.zeros(0)))))
+        cv = [rf for _, rf in sorted(cv, key=lambda c: c[0])]
+    x = np.concatenate(xs) if xs else np.zeros(0)
+    message = messages[0] if len(messages) == 1 else "; ".join(f"step {k + 1}: {m}" for k, m in enumerate(messages))
+    return CalibrationResult(params, fit, cv, success, message, float(sol.cost), not_ident, d, nfev, x)
+
+
+def _fit(doc: dict, path: Path, rows, idx: list[int], opts: CalibrationOptions,
+         progress: Callable[[str], None] | None, label: str, report: bool = False):
+    """One bounded least-squares fit of ``opts.parameters`` over ``doc`` to the rows ``idx``, from the
+    file's values: ``(pset, solution, Jacobian at it or None, predictions of the rows at it or None,
+    evaluations)`` (the Jacobian and predictions where ``report``)."""
     pset = ParameterSet(doc, list(opts.parameters), opts.bounds)
     pool = None
     if opts.workers > 1:
@@ -357,37 +450,17 @@ def calibrate(measurements_path: str | Path | Sequence[Measurement], robot, opti
                                          "path": path, "rows": rows, "planner": dict(opts.planner), "dt": opts.dt},
                           _predict_item)
     try:
-        all_idx = list(range(len(rows)))
-        prob = _Problem(pset, rows, all_idx, opts, pool, progress, "fit")
+        prob = _Problem(pset, rows, idx, opts, pool, progress, label)
         prob.path = path
-        x0 = np.zeros(len(pset))
-        sol = _solve(prob, x0)
-        x = sol.x
-        J = prob.jac(x)
-        preds = prob._eval([x])[0]
-        fit = _rowfits(rows, all_idx, preds)
-        params, not_ident = _parameter_report(pset, x, J, len(J) - len(pset), opts)
-        cv: list = []
-        if opts.cv:
-            groups = list(dict.fromkeys(r.group for r in rows))
-            if len(groups) < 2:
-                raise InputError(f"cross-validation by group needs at least two groups, found {groups}")
-            for g in groups:
-                train = [i for i in all_idx if rows[i].group != g]
-                test = [i for i in all_idx if rows[i].group == g]
-                pg = _Problem(pset, rows, train, opts, pool, progress, f"cv without {g}")
-                pg.path = path
-                sg = _solve(pg, x0)
-                tp = _Problem(pset, rows, test, opts, pool, None, "")
-                tp.path = path
-                cv.extend(zip(test, _rowfits(rows, test, tp._eval([sg.x])[0])))
-            cv = [rf for _, rf in sorted(cv, key=lambda c: c[0])]
+        sol = _solve(prob, np.zeros(len(pset)))
+        J = preds = None
+        if report:
+            J = prob.jac(sol.x)
+            preds = prob._eval([sol.x])[0]
     finally:
         if pool is not None:
             pool.close()
-    fitted = pset.apply(x)
-    return CalibrationResult(params, fit, cv, bool(sol.status > 0), str(sol.message),
-                             float(sol.cost), not_ident, fitted, prob.nfev, x)
+    return pset, sol, J, preds, prob.nfev
 
 
 def _parameter_report(pset: ParameterSet, x: np.ndarray, J: np.ndarray, n_data: int, opts: CalibrationOptions):
@@ -402,7 +475,7 @@ def _parameter_report(pset: ParameterSet, x: np.ndarray, J: np.ndarray, n_data: 
     for j, p in enumerate(pset.params):
         at = bool(min(x[j] - lo[j], hi[j] - x[j]) < 1e-6 * max(1.0, hi[j] - lo[j]))
         v = p.value(float(x[j]))
-        unc = v * (math.exp(sd[j]) - 1.0) if p.kind == "log" else float(sd[j])
+        unc = v * (math.exp(sd[j]) - 1.0) if p.kind == "log" else float(sd[j]) * p.scale
         ident = bool(sd[j] <= opts.identifiable_ratio * opts.prior_sigma) and not at
         if not ident:
             not_ident.append(p.name + (" (at a bound)" if at else ""))

@@ -19,7 +19,9 @@ viscous    viscous_Nms                            ln(factor)             × 0.2 
 
 Robot-wide: ``payload_mass`` (× 0.8 … 1.2), ``payload_com_x|y|z`` [m] (additive, −0.2 … +0.5 m on
 x, ±0.3 m on y/z), ``payload_inertia`` (× 0.3 … 5 on the box or inertia tensor), ``cb_force`` (× 0.7
-… 1.3 on the counterbalance F0 and k), ``P_l_grid``, ``P_l_DC``, ``P_brk`` (× 0.3 … 3).
+… 1.3 on the counterbalance F0 and k), ``P_l_grid``, ``P_l_DC``, ``P_brk`` (× 0.3 … 3), ``ptp_filter``
+(the PTP setpoint filter length, 0 … 500 ms: ``[controller] ptp_filter_ms`` or the machine data's
+``DEF_FLT_PTP``, additive).
 
 Factors act on the *start* file's values, so the prior pull is a pull of the internal
 coordinate towards 0.  Bounds are physical plausibility ranges around a data-sheet-class start
@@ -58,6 +60,9 @@ GLOBAL = {
     "P_l_grid": (("energy", "P_l_grid_W"), "log", 0.3, 3.0),
     "P_l_DC": (("energy", "P_l_DC_W"), "log", 0.3, 3.0),
     "P_brk": (("energy", "P_brk_W"), "log", 0.3, 3.0),
+    # the PTP setpoint filter length [ms], absolute bounds: [controller] ptp_filter_ms or the machine
+    # data's $DEF_FLT_PTP (0 where the file has neither: no filter at the start)
+    "ptp_filter": (("controller", "*filter"), "abs", 0.0, 500.0),
 }
 _AXIS_RE = re.compile(r"^(vel|acc|jerk|motor|gear|rotor|coulomb|viscous)_A([1-9]+)$")
 
@@ -93,11 +98,17 @@ class Parameter:
         """Bounds of the internal coordinate."""
         if self.kind == "log":
             return math.log(self.lower / self.start), math.log(self.upper / self.start)
-        return self.lower - self.start, self.upper - self.start
+        return (self.lower - self.start) / self.scale, (self.upper - self.start) / self.scale
+
+    @property
+    def scale(self) -> float:
+        """File units per unit of a ``lin`` internal coordinate (1 for metres; 1000 for a length in ms,
+        so that the coordinate is in seconds and the prior's σ one of seconds too)."""
+        return 1000.0 if self.unit == "ms" else 1.0
 
     def value(self, x: float) -> float:
         """File-unit value at internal coordinate x."""
-        return self.start * math.exp(x) if self.kind == "log" else self.start + x
+        return self.start * math.exp(x) if self.kind == "log" else self.start + x * self.scale
 
 
 def _unit(key: str) -> str:
@@ -149,6 +160,10 @@ class ParameterSet:
                 start = float(self._get(targets[0]))
                 if name == "payload_inertia":  # reported as the factor on the start inertia
                     p = Parameter(name, kind, 1.0, lo, hi, "x start")
+                elif kind == "abs":  # additive, with bounds in the key's unit
+                    if not lo <= start <= hi:
+                        raise InputError(f"parameter {name!r}: start value {start:g} outside [{lo:g}, {hi:g}]")
+                    p = Parameter(name, "lin", start, lo, hi, "ms")
                 elif kind == "log":
                     if start <= 0:
                         raise InputError(f"parameter {name!r}: start value {start:g} must be > 0")
@@ -169,7 +184,7 @@ class ParameterSet:
 
     def _global_targets(self, name: str, path: tuple) -> list[tuple]:
         d = self.doc
-        if path[0] not in d:
+        if path[0] not in d and path[1] != "*filter":
             raise InputError(f"parameter {name!r}: the robot file has no [{path[0]}] table")
         if path[1] == "*inertia":
             pl = d["payload"]
@@ -180,6 +195,11 @@ class ParameterSet:
             raise InputError(f"parameter {name!r}: [payload] has neither inertia_kgm2 nor box_m")
         if path[1] == "*force":
             return [("counterbalance", "F0_N"), ("counterbalance", "k_N_per_m")]
+        if path[1] == "*filter":
+            if "DEF_FLT_PTP" in d.get("machine_data", {}):
+                return [("machine_data", "DEF_FLT_PTP")]
+            d.setdefault("controller", {}).setdefault("ptp_filter_ms", 0.0)
+            return [("controller", "ptp_filter_ms")]
         if path[1] not in d[path[0]]:
             if path[1] == "com_m":
                 d[path[0]]["com_m"] = [0.0, 0.0, 0.0]
@@ -222,7 +242,7 @@ class ParameterSet:
             for tg in targets:
                 old = float(self._get(tg))
                 if p.kind == "lin":
-                    new = p.start + float(xi)
+                    new = p.value(float(xi))
                 elif tg[-1] == "sqrt":
                     new = old * math.exp(0.5 * float(xi))
                 else:
