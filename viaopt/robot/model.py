@@ -11,12 +11,14 @@ says so in the key name (``*_deg``, ``*_deg_s``...).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import sys
 import threading
 import tomllib
 from dataclasses import dataclass, field
+from fractions import Fraction
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -82,6 +84,10 @@ class Axis:
     torque_constant_Nm_per_A, winding_resistance_ohm : float
         Motor torque constant [N·m/A] and effective winding resistance [Ω] (``P_cu = R I²`` with
         ``I = τ/k_t``); used by the copper-loss option, 0 when unknown.
+    torque_speed_curve : tuple of (float, float)
+        Gear-side torque available at an axis speed: ``(speed [rad/s], torque [N·m])`` points in rising
+        speed, from the machine data's ``$DYN_DAT[423–492]`` (``[machine_data]``; the meaning of those
+        indices is inferred, see docs/robot-file.md).  Empty: no curve.
     """
 
     name: str
@@ -100,6 +106,7 @@ class Axis:
     max_jerk_rad_s3: float
     torque_constant_Nm_per_A: float = 0.0
     winding_resistance_ohm: float = 0.0
+    torque_speed_curve: tuple[tuple[float, float], ...] = ()
 
     def friction_at(self, temperature_C: float | None = None) -> tuple[float, float]:
         """Coulomb [N·m] and viscous [N·m·s/rad] coefficients at a motor temperature [°C].
@@ -163,8 +170,8 @@ class Counterbalance:
 
 @dataclass(frozen=True)
 class Payload:
-    """Load at the flange: mass [kg], centre of mass in the flange frame [m], inertia about
-    the centre of mass in flange axes [kg·m², 3×3]."""
+    """Load at the flange: mass [kg], centre of mass in the TCP frame [m], inertia about
+    the centre of mass in TCP-frame axes [kg·m², 3×3]."""
 
     mass_kg: float
     com_m: tuple[float, float, float]
@@ -263,6 +270,13 @@ class Robot:
     Immutable.  The Pinocchio work buffer of the free functions of :mod:`viaopt.robot.dynamics`
     is not part of the record: :attr:`data` hands out one ``pinocchio.Data`` per thread and model
     (Pinocchio's Model/Data split), so a Robot can be shared between threads.
+
+    Controller settings beyond the axes (all with defaults, so that a robot file without them is
+    unchanged): ``ptp_filter_s`` the PTP setpoint filter length [s] (``[controller] ptp_filter_ms`` or
+    the machine data's ``$DEF_FLT_PTP`` read as ms; 0 = no filter); ``apo_dis_ptp_rad`` the maximum
+    PTP approximation distance per axis [rad] (``$APO_DIS_PTP``; None = no approximation-distance
+    rule); ``planning_payload`` the load the controller's dynamic model plans with when it is not the
+    carried :attr:`payload` (None: it plans with the payload; see :meth:`planning_robot`).
     """
 
     name: str
@@ -279,6 +293,34 @@ class Robot:
     blend_rule: BlendRule = BlendRule.DELAY  # the controller's C_PTP blend rule ([controller] blend_rule)
     blend_acceleration_limit: bool = True  # [controller] blend_acceleration_limit
     description: str = ""  # [robot] description: what the drive data were fitted to
+    ptp_filter_s: float = 0.0  # PTP setpoint filter length [s]; 0 = no filter
+    apo_dis_ptp_rad: tuple[float, ...] | None = None  # $APO_DIS_PTP per axis [rad]; None = no such rule
+    planning_payload: Payload | None = None  # the load the controller plans with; None = the payload
+
+    def planning_robot(self) -> "Robot":
+        """The robot as the controller's dynamic model sees it: the same axes, drives, energy model and
+        counterbalance, its Pinocchio model carrying :attr:`planning_payload` instead of :attr:`payload`.
+
+        A KR C4 plans with the load data entered for the tool, or with ``$DEF_L_M/_CM/_J`` when none is
+        entered; the energy is that of the load really carried (this robot's).  ``self`` when
+        :attr:`planning_payload` is None; otherwise a Robot built once and kept, whose ``payload`` is the
+        planning load (what its model carries) and whose ``planning_payload`` is None.
+
+        Returns
+        -------
+        Robot
+            The robot to plan (time, limits) with; evaluate energies on ``self``.
+        """
+        if self.planning_payload is None:
+            return self
+        return self._planning_robot
+
+    @cached_property
+    def _planning_robot(self) -> "Robot":
+        model = self.model.copy()
+        _merge_payload(model, self.tcp_frame, self.payload, sign=-1.0)
+        _merge_payload(model, self.tcp_frame, self.planning_payload)
+        return dataclasses.replace(self, model=model, payload=self.planning_payload, planning_payload=None)
 
     @property
     def data(self):
@@ -722,11 +764,15 @@ def _urdf_path(r: _Reader, base: Path) -> Path:
     return p.resolve()
 
 
+# [machine_data] kinematic lengths [mm], recorded only (the geometry is the URDF's; the tests check it against them)
+_MD_LENGTH_KEYS = ("TIRORO_Z_mm", "LENGTH_A_mm", "LENGTH_B_mm", "TX3P3_X_mm", "TX3P3_Z_mm", "TFLWP_Z_mm")
+
 # Every key a drive file may hold, per table ("axes" and "axes.friction" are arrays of tables;
 # "provenance" is free-form).  An unknown key is an error naming the closest valid one, so a typo
 # (gear_ration, copper_loss) never silently leaves a default in force.
 _SCHEMA: dict[str, frozenset[str]] = {
-    "": frozenset({"robot", "axes", "payload", "energy", "counterbalance", "controller", "provenance"}),
+    "": frozenset({"robot", "axes", "payload", "energy", "counterbalance", "controller", "provenance",
+                   "machine_data", "planning_load"}),
     "robot": frozenset({"name", "urdf", "tcp_frame", "gravity_m_s2", "description"}),
     "axes": frozenset({"name", "joint", "sign", "offset_deg", "gear_ratio", "rotor_inertia_kgm2",
                        "max_motor_torque_Nm", "max_gear_torque_Nm", "temperature_C", "coulomb_Nm", "viscous_Nms",
@@ -738,7 +784,15 @@ _SCHEMA: dict[str, frozenset[str]] = {
                          "dc_capacitance_F", "dc_voltage_V", "dc_voltage_max_V", "side"}),
     "counterbalance": frozenset({"axis", "pivot_m", "attach_radius_m", "attach_angle_deg", "s0_m", "F0_N",
                                  "k_N_per_m"}),
-    "controller": frozenset({"sync", "blend_rule", "blend_acceleration_limit"}),
+    "controller": frozenset({"sync", "blend_rule", "blend_acceleration_limit", "ptp_filter_ms", "apo_dis_ptp_deg",
+                             "planning_load"}),
+    "planning_load": frozenset({"mass_kg", "com_m", "inertia_kgm2", "frame"}),
+    # KR C4 machine data, raw: the KRL variable without its "$", its unit (where the file states one)
+    # appended; docs/robot-file.md maps every key to its variable
+    "machine_data": frozenset({"source", "model_name", "version", "flange_frame", "VEL_AXIS_MA_rpm", "RAT_MOT_AX",
+                               "AXIS_JERK_deg_s3", "SOFTN_END_deg", "SOFTP_END_deg", "DEF_FLT_PTP", "APO_DIS_PTP_deg",
+                               "DYN_DAT_37_42_Nm", "DYN_DAT_423_492_speeds_rad_s", "DYN_DAT_423_492_torques_Nm",
+                               "DEF_L_M_kg", "DEF_L_CM_mm", "DEF_L_J_kgm2", *_MD_LENGTH_KEYS}),
 }
 
 
@@ -808,6 +862,21 @@ SANE = {
     "s0_m": (1e-30, 100.0, "m"),
     "F0_N": (1e-30, 1e8, "N"),
     "k_N_per_m": (0.0, 1e9, "N/m"),
+    "ptp_filter_ms": (0.0, 1e4, "ms"),
+    "apo_dis_ptp_deg": (0.0, 36000.0, "deg"),
+    # [machine_data] (raw; a derived figure is also checked against its [[axes]] key's range)
+    "VEL_AXIS_MA_rpm": (1e-3, 1e6, "rpm"),
+    "AXIS_JERK_deg_s3": (1e-3, 1e10, "deg/s^3"),
+    "SOFTN_END_deg": (0.0, 36000.0, "deg"),
+    "SOFTP_END_deg": (0.0, 36000.0, "deg"),
+    "DEF_FLT_PTP": (0.0, 1e4, "ms"),
+    "APO_DIS_PTP_deg": (0.0, 36000.0, "deg"),
+    "DYN_DAT_37_42_Nm": (1e-6, 1e8, "N*m"),
+    "DYN_DAT_423_492_speeds_rad_s": (1e-6, 1e4, "rad/s"),
+    "DYN_DAT_423_492_torques_Nm": (1e-6, 1e8, "N*m"),
+    "DEF_L_M_kg": (0.0, 1e5, "kg"),
+    "DEF_L_CM_mm": (0.0, 1e5, "mm"),
+    "DEF_L_J_kgm2": (0.0, 1e6, "kg*m^2"),
 }
 _DEG = math.pi / 180.0
 
@@ -903,25 +972,23 @@ def robot_from_dict(doc: dict, path: Path, *, payload_kg: float | None = None, t
     g = _vq(rr, "gravity_m_s2", 3, [0.0, 0.0, -9.81], what="gravity")
     model.gravity.linear = np.array(g)
 
-    axes = _read_axes(root, doc, model, urdf)
+    md = _read_machine_data(root.sub("machine_data", required=False), model, tcp)
+    axes = _read_axes(root, doc, model, urdf, md)
     payload = _read_payload(root.sub("payload", required=False), payload_kg)
     energy = _read_energy(root.sub("energy"), axes)
     cb = _read_counterbalance(root.sub("counterbalance", required=False), axes)
-    ctl = root.sub("controller", required=False)
-    sync, blend_rule, blend_acc = Sync.PHASE, BlendRule.DELAY, True
-    if ctl is not None:
-        sync = _mode(ctl, "sync", Sync, Sync.PHASE)
-        blend_rule = _mode(ctl, "blend_rule", BlendRule, BlendRule.DELAY)
-        blend_acc = _bool(ctl, "blend_acceleration_limit", True)
+    ctl = _read_controller(root, md, model, tcp)
     _merge_payload(model, tcp, payload)
     return Robot(name=name, model=model, axes=tuple(axes), payload=payload, energy=energy,
                  counterbalance=cb, tcp_frame=tcp, tcp_frame_id=model.getFrameId(tcp),
-                 source=str(path), provenance=doc.get("provenance", {}), sync=sync,
-                 blend_rule=blend_rule, blend_acceleration_limit=blend_acc, description=rr.str("description", ""))
+                 source=str(path), provenance=doc.get("provenance", {}), sync=ctl.sync,
+                 blend_rule=ctl.blend_rule, blend_acceleration_limit=ctl.blend_acceleration_limit,
+                 description=rr.str("description", ""), ptp_filter_s=ctl.ptp_filter_s,
+                 apo_dis_ptp_rad=ctl.apo_dis_ptp_rad, planning_payload=ctl.planning_payload)
 
 
-def _read_axes(root: _Reader, doc: dict, model, urdf: Path) -> list[Axis]:
-    """The ``[[axes]]`` tables, one per URDF joint in its order."""
+def _read_axes(root: _Reader, doc: dict, model, urdf: Path, md: "_MachineData") -> list[Axis]:
+    """The ``[[axes]]`` tables, one per URDF joint in its order (with the figures the machine data sets)."""
     p = root.path
     axes_raw = doc.get("axes")
     if not isinstance(axes_raw, list) or not axes_raw:
@@ -932,12 +999,25 @@ def _read_axes(root: _Reader, doc: dict, model, urdf: Path) -> list[Axis]:
     seen: set[str] = set()
     for i, araw in enumerate(axes_raw):
         a = _table(root, "axes", araw, f"axes[{i}].")
-        axes.append(_read_axis(a, araw, i, model, urdf, seen))
+        axes.append(_read_axis(a, araw, i, model, urdf, seen, md.axes[i],
+                               md.curves[i] if md.curves is not None else ()))
     return axes
 
 
-def _read_axis(a: _Reader, araw: dict, i: int, model, urdf: Path, seen: set[str]) -> Axis:
-    """Axis ``i`` (0-based) from its table: the URDF joint, limits, drive and friction, in SI."""
+def _read_axis(a: _Reader, araw: dict, i: int, model, urdf: Path, seen: set[str],
+               derived: dict[str, tuple[float, str]], curve: tuple[tuple[float, float], ...]) -> Axis:
+    """Axis ``i`` (0-based) from its table: the URDF joint, limits, drive and friction, in SI.
+
+    ``derived`` holds the figures the machine data sets (``{axes key: (value in that key's unit,
+    machine_data key)}``, already checked): the table must not give them too.  ``curve`` is the axis'
+    torque–speed curve ``((speed [rad/s], torque [N·m]), ...)``, empty when none.
+    """
+    for key, (_, md_key) in derived.items():
+        if key in araw:
+            raise a.fail(key, f"= {araw[key]!r}: the machine data sets it (machine_data.{md_key}); "
+                              "remove it from the axis table")
+    if derived:
+        a = a.child({**araw, **{key: value for key, (value, _) in derived.items()}}, a.prefix)
     aname = a.str("name", f"A{i + 1}")
     joint = a.str("joint")
     if not model.existJointName(joint):
@@ -979,6 +1059,7 @@ def _read_axis(a: _Reader, araw: dict, i: int, model, urdf: Path, seen: set[str]
                                     zero=True),
         winding_resistance_ohm=_q(a, "winding_resistance_ohm", 0.0, what=f"{aname} winding resistance",
                                   zero=True),
+        torque_speed_curve=curve,
     )
 
 
@@ -991,7 +1072,7 @@ def _read_payload(pl: _Reader | None, payload_kg: float | None) -> Payload:
         m = _q(pl, "mass_kg", what="payload mass", zero=True)
         com = _vq(pl, "com_m", 3, [0.0, 0.0, 0.0], what="payload centre of mass")
         if pl.has("inertia_kgm2"):
-            ixx, iyy, izz, ixy, ixz, iyz = _vq(pl, "inertia_kgm2", 6, what="payload inertia")
+            ixx, iyy, izz, ixy, ixz, iyz = _inertia_components(pl, "payload inertia")
         elif pl.has("box_m"):
             bx, by, bz = _vq(pl, "box_m", 3, what="payload block edge", nonneg=True)
             ixx, iyy, izz = m * (by**2 + bz**2) / 12, m * (bx**2 + bz**2) / 12, m * (bx**2 + by**2) / 12
@@ -1005,6 +1086,284 @@ def _read_payload(pl: _Reader | None, payload_kg: float | None) -> Payload:
         raise RobotFileError(f"--payload = {payload_kg}: must be a finite mass >= 0 kg")
     scale = payload_kg / payload.mass_kg if payload.mass_kg > 0 else 0.0
     return Payload(payload_kg, payload.com_m, tuple(tuple(x * scale for x in row) for row in payload.inertia_kgm2))
+
+
+def _inertia_components(r: _Reader, what: str) -> tuple[float, float, float, float, float, float]:
+    """``inertia_kgm2`` of ``r``: 3 principal moments ``[Ixx, Iyy, Izz]`` (each >= 0) or all 6 components
+    ``[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`` [kg·m², about the centre of mass], as the 6 components."""
+    v = r.table["inertia_kgm2"]
+    if not (isinstance(v, list) and len(v) in (3, 6)):
+        raise r.fail("inertia_kgm2", f"expected 3 principal moments [Ixx, Iyy, Izz] or 6 components "
+                                     f"[Ixx, Iyy, Izz, Ixy, Ixz, Iyz] in kg*m^2, got {v!r}")
+    if len(v) == 3:
+        return (*_vq(r, "inertia_kgm2", 3, what=what, nonneg=True), 0.0, 0.0, 0.0)
+    return _vq(r, "inertia_kgm2", 6, what=what)
+
+
+def _load_in_tcp(r: _Reader, key: str, model, load: Payload, frame: str, tcp: str) -> Payload:
+    """``load``, whose centre of mass [m] and inertia axes are given in the URDF frame ``frame``, in the
+    TCP frame's coordinates (both frames on one link; ``key`` names the frame in an error)."""
+    if not model.existFrame(frame):
+        raise r.fail(key, f"= {frame!r}: no such frame in the URDF (name the frame the load data refer to)")
+    f, t = (model.frames[model.getFrameId(x)] for x in (frame, tcp))
+    if f.parentJoint != t.parentJoint:
+        raise r.fail(key, f"= {frame!r}: not on the link of tcp_frame {tcp!r} (the load must sit on that link)")
+    if frame == tcp:
+        return load
+    to_tcp = t.placement.inverse() * f.placement
+    com = to_tcp.act(np.array(load.com_m, dtype=float))
+    inertia = to_tcp.rotation @ np.array(load.inertia_kgm2, dtype=float) @ to_tcp.rotation.T
+    return Payload(load.mass_kg, tuple(float(x) for x in com), tuple(tuple(float(x) for x in row) for row in inertia))
+
+
+@dataclass(frozen=True)
+class _MachineData:
+    """What a ``[machine_data]`` table sets, derived from its raw values (see :func:`_read_machine_data`).
+
+    Attributes
+    ----------
+    axes : tuple of dict
+        Per axis ``{[[axes]] key: (value in that key's unit, the machine_data key that gives it)}``.
+    curves : tuple, optional
+        Per axis the torque–speed points ``((speed [rad/s], gear torque [N·m]), ...)``.
+    ptp_filter_s : float, optional
+        ``$DEF_FLT_PTP`` read as milliseconds, in s.
+    apo_dis_ptp_rad : tuple of float, optional
+        ``$APO_DIS_PTP`` per axis [rad].
+    default_load : Payload, optional
+        ``$DEF_L_M/_CM/_J`` in the TCP frame.
+    """
+
+    axes: tuple[dict[str, tuple[float, str]], ...]
+    curves: tuple[tuple[tuple[float, float], ...], ...] | None = None
+    ptp_filter_s: float | None = None
+    apo_dis_ptp_rad: tuple[float, ...] | None = None
+    default_load: Payload | None = None
+
+
+# [machine_data] key -> (the [[axes]] key whose figure it sets, the rule, for messages)
+_MD_AXIS_FIGURES = {
+    "RAT_MOT_AX": ("gear_ratio", "|RAT_MOT_AX|"),
+    "VEL_AXIS_MA_rpm": ("max_velocity_deg_s", "VEL_AXIS_MA*360/60/|RAT_MOT_AX|"),
+    "AXIS_JERK_deg_s3": ("max_jerk_deg_s3", "AXIS_JERK"),
+    "SOFTN_END_deg": ("min_deg", "SOFTN_END"),
+    "SOFTP_END_deg": ("max_deg", "SOFTP_END"),
+    "DYN_DAT_37_42_Nm": ("max_gear_torque_Nm", "DYN_DAT[37..42]"),
+}
+_FRACTION_RE = re.compile(r"\s*([+-]?\d{1,18})\s*/\s*([+-]?\d{1,18})\s*")
+_DEFAULT_LOAD_KEYS = ("DEF_L_M_kg", "DEF_L_CM_mm", "DEF_L_J_kgm2")
+_CURVE_KEYS = ("DYN_DAT_423_492_speeds_rad_s", "DYN_DAT_423_492_torques_Nm")
+
+
+def _md_check(md: _Reader, key: str, values, names) -> None:
+    """Every value of ``key`` within its :data:`SANE` range (``names`` label the components)."""
+    lo, hi, unit = SANE[key]
+    signed = key in ("SOFTN_END_deg", "SOFTP_END_deg", "DEF_L_CM_mm")
+    for name, x in zip(names, values):
+        if not (abs(x) <= hi if signed else lo <= x <= hi):
+            rng = f"-{hi:g} to {hi:g}" if signed else f"{lo:g} to {hi:g}"
+            raise md.fail(key, f"= {md.table[key]!r}: {name} = {x!r} {unit} is outside {rng} {unit}")
+
+
+def _md_vec(md: _Reader, key: str, n: int, names=None) -> tuple[float, ...] | None:
+    """The list of ``n`` numbers ``key`` (None when absent), each within its :data:`SANE` range."""
+    if not md.has(key):
+        return None
+    v = md.vec(key, n)
+    _md_check(md, key, v, names or [f"A{k + 1}" for k in range(n)])
+    return v
+
+
+def _md_ratios(md: _Reader, n: int) -> tuple[Fraction, ...] | None:
+    """``RAT_MOT_AX``: one exact fraction ``"N/D"`` per axis (KRL ``{N -35264, D 161}``), None when absent."""
+    key = "RAT_MOT_AX"
+    if not md.has(key):
+        return None
+    v = md.table[key]
+    if not isinstance(v, list) or len(v) != n:
+        raise md.fail(key, f"expected a list of {n} fractions \"N/D\" (one per axis), got {v!r}")
+    out = []
+    for k, text in enumerate(v):
+        m = _FRACTION_RE.fullmatch(text) if isinstance(text, str) else None
+        if m is None:
+            raise md.fail(key, f"A{k + 1} = {text!r}: expected a fraction \"N/D\" of integers, as KRL's "
+                               "{N -35264, D 161} is written \"-35264/161\"")
+        num, den = int(m[1]), int(m[2])
+        if num == 0 or den == 0:
+            raise md.fail(key, f"A{k + 1} = {text!r}: a zero {'denominator' if den == 0 else 'ratio'} gives no "
+                               "motor-to-axis ratio")
+        out.append(Fraction(num, den))
+    return tuple(out)
+
+
+def _md_curves(md: _Reader, n: int) -> tuple[tuple[tuple[float, float], ...], ...] | None:
+    """The torque–speed curves ``$DYN_DAT[423..492]``: per axis 4 speeds [rad/s] (rising) and 4 torques [N·m]."""
+    if not any(md.has(k) for k in _CURVE_KEYS):
+        return None
+    rows = []
+    for key in _CURVE_KEYS:
+        if not md.has(key):
+            raise md.fail(key, f"missing: the torque-speed curve needs both {' and '.join(_CURVE_KEYS)}")
+        v = md.table[key]
+        if not (isinstance(v, list) and len(v) == n and all(isinstance(r, list) and len(r) == 4 for r in v)):
+            raise md.fail(key, f"expected {n} lists of 4 numbers (one per axis), got {v!r}")
+        block = [md.child({key: r}, md.prefix).vec(key, 4) for r in v]
+        for k, r in enumerate(block):
+            _md_check(md, key, r, [f"A{k + 1} point {j + 1}" for j in range(4)])
+        rows.append(block)
+    for k, speeds in enumerate(rows[0]):
+        if any(b <= a for a, b in zip(speeds, speeds[1:])):
+            raise md.fail(_CURVE_KEYS[0], f"A{k + 1} = {list(speeds)}: the speeds must rise")
+    return tuple(tuple(zip(s, t)) for s, t in zip(*rows))
+
+
+def _md_default_load(md: _Reader, model, tcp: str) -> Payload | None:
+    """``$DEF_L_M/_CM/_J`` (all three or none) as a load in the TCP frame: ``$DEF_L_CM`` [mm] and the
+    principal axes of ``$DEF_L_J`` refer to KUKA's flange frame, the URDF frame ``flange_frame``."""
+    given = [k for k in _DEFAULT_LOAD_KEYS if md.has(k)]
+    if not given:
+        return None
+    for k in _DEFAULT_LOAD_KEYS:
+        if not md.has(k):
+            raise md.fail(k, f"missing: the default load needs all of {', '.join(_DEFAULT_LOAD_KEYS)} "
+                             f"({', '.join(given)} given)")
+    lo, hi, _ = SANE["DEF_L_M_kg"]
+    mass = md.num("DEF_L_M_kg", lo=lo, hi=hi)
+    com = _md_vec(md, "DEF_L_CM_mm", 3, "XYZ")
+    ix, iy, iz = _md_vec(md, "DEF_L_J_kgm2", 3, "XYZ")
+    load = Payload(mass, tuple(x / 1000.0 for x in com), ((ix, 0.0, 0.0), (0.0, iy, 0.0), (0.0, 0.0, iz)))
+    return _load_in_tcp(md, "flange_frame", model, load, md.str("flange_frame", "tool0"), tcp)
+
+
+def _read_machine_data(md: _Reader | None, model, tcp: str) -> _MachineData:
+    """The ``[machine_data]`` table: KR C4 machine-data figures recorded raw, and what they set.
+
+    Per axis (into the ``[[axes]]`` figures, which the axis tables must then not give):
+    ``gear_ratio = |RAT_MOT_AX|``, ``max_velocity_deg_s = VEL_AXIS_MA * 360/60 / |RAT_MOT_AX|``,
+    ``max_jerk_deg_s3 = AXIS_JERK``, ``min_deg``/``max_deg = SOFTN_END``/``SOFTP_END``,
+    ``max_gear_torque_Nm = DYN_DAT[37..42]`` and the torque–speed curve ``DYN_DAT[423..492]``; for the
+    robot: ``DEF_FLT_PTP`` (read as ms), ``APO_DIS_PTP`` and the default load ``DEF_L_M/_CM/_J``.
+    Every derived figure is checked against the range its ``[[axes]]`` key accepts, and an error names
+    the machine-data key.
+    """
+    n = model.nq
+    if md is None:
+        return _MachineData(axes=tuple({} for _ in range(n)))
+    md.str("source")  # where the figures come from: required
+    for key in ("model_name", "version"):
+        md.str(key, "")
+    for key in _MD_LENGTH_KEYS:  # recorded, not used: the geometry is the URDF's
+        md.num(key, 0.0)
+    axes: list[dict[str, tuple[float, str]]] = [{} for _ in range(n)]
+
+    def put(key: str, values) -> None:
+        axis_key, rule = _MD_AXIS_FIGURES[key]
+        lo, hi, unit = SANE[axis_key]
+        u = f" {unit}" if unit else ""
+        signed = axis_key in ("min_deg", "max_deg")
+        for k, x in enumerate(values):
+            if not (math.isfinite(x) and (abs(x) <= hi if signed else lo <= x <= hi)):
+                rng = f"-{hi:g} to {hi:g}" if signed else f"{lo:g} to {hi:g}"
+                raise md.fail(key, f"A{k + 1}: {axis_key} = {rule} = {x!r}{u} is outside the range of "
+                                   f"[[axes]] {axis_key} ({rng}{u})")
+            axes[k][axis_key] = (x, key)
+
+    ratios = _md_ratios(md, n)
+    if ratios is not None:
+        put("RAT_MOT_AX", [float(abs(r)) for r in ratios])
+    rpm = _md_vec(md, "VEL_AXIS_MA_rpm", n)
+    if rpm is not None:
+        if ratios is None:
+            raise md.fail("VEL_AXIS_MA_rpm", "needs machine_data.RAT_MOT_AX: the axis speed is "
+                                             "VEL_AXIS_MA*360/60/|RAT_MOT_AX| [deg/s]")
+        put("VEL_AXIS_MA_rpm", [float(Fraction(v) * 6 / abs(r)) for v, r in zip(rpm, ratios)])
+    for key in ("AXIS_JERK_deg_s3", "SOFTN_END_deg", "SOFTP_END_deg", "DYN_DAT_37_42_Nm"):
+        v = _md_vec(md, key, n)
+        if v is not None:
+            put(key, v)
+    for k, ax in enumerate(axes):
+        if "min_deg" in ax and "max_deg" in ax and not ax["min_deg"][0] < ax["max_deg"][0]:
+            raise md.fail("SOFTP_END_deg", f"A{k + 1} = {ax['max_deg'][0]:g}: must be > SOFTN_END_deg = "
+                                           f"{ax['min_deg'][0]:g}")
+    flt = None
+    if md.has("DEF_FLT_PTP"):
+        lo, hi, _ = SANE["DEF_FLT_PTP"]
+        flt = md.num("DEF_FLT_PTP", lo=lo, hi=hi) / 1000.0  # the unit is not in the file: ms (KUKA's header)
+    apo = _md_vec(md, "APO_DIS_PTP_deg", n)
+    return _MachineData(axes=tuple(axes), curves=_md_curves(md, n), ptp_filter_s=flt,
+                        apo_dis_ptp_rad=None if apo is None else tuple(x * _DEG for x in apo),
+                        default_load=_md_default_load(md, model, tcp))
+
+
+@dataclass(frozen=True)
+class _Controller:
+    """The ``[controller]`` settings (with the figures the machine data sets), as the Robot holds them."""
+
+    sync: Sync = Sync.PHASE
+    blend_rule: BlendRule = BlendRule.DELAY
+    blend_acceleration_limit: bool = True
+    ptp_filter_s: float = 0.0
+    apo_dis_ptp_rad: tuple[float, ...] | None = None
+    planning_payload: Payload | None = None
+
+
+def _read_controller(root: _Reader, md: _MachineData, model, tcp: str) -> _Controller:
+    """``[controller]`` and ``[planning_load]``: a key the machine data also sets is an error naming both."""
+    ctl = root.sub("controller", required=False)
+    pl = root.sub("planning_load", required=False)
+    out: dict[str, Any] = {"ptp_filter_s": md.ptp_filter_s or 0.0, "apo_dis_ptp_rad": md.apo_dis_ptp_rad}
+    if ctl is not None:
+        out.update(sync=_mode(ctl, "sync", Sync, Sync.PHASE),
+                   blend_rule=_mode(ctl, "blend_rule", BlendRule, BlendRule.DELAY),
+                   blend_acceleration_limit=_bool(ctl, "blend_acceleration_limit", True))
+        for key, md_key, given in (("ptp_filter_ms", "DEF_FLT_PTP", md.ptp_filter_s),
+                                   ("apo_dis_ptp_deg", "APO_DIS_PTP_deg", md.apo_dis_ptp_rad)):
+            if ctl.has(key) and given is not None:
+                raise ctl.fail(key, f"= {ctl.table[key]!r}: the machine data sets it (machine_data.{md_key}); "
+                                    "give one of the two")
+        if ctl.has("ptp_filter_ms"):
+            out["ptp_filter_s"] = _q(ctl, "ptp_filter_ms", what="PTP filter length", zero=True) / 1000.0
+        if ctl.has("apo_dis_ptp_deg"):
+            out["apo_dis_ptp_rad"] = _apo_dis_ptp(ctl, model.nq)
+    out["planning_payload"] = _planning_payload(ctl, pl, md, model, tcp)
+    return _Controller(**out)
+
+
+def _apo_dis_ptp(ctl: _Reader, n: int) -> tuple[float, ...]:
+    """``[controller] apo_dis_ptp_deg``: one number for every axis or one per axis [deg], in rad."""
+    key = "apo_dis_ptp_deg"
+    v = ctl.table[key]
+    if isinstance(v, list):
+        return tuple(x * _DEG for x in _vq(ctl, key, n, what="PTP approximation distance", nonneg=True))
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ctl.fail(key, f"expected one number or a list of {n} numbers [deg], got {v!r}")
+    return (_q(ctl, key, what="PTP approximation distance", deg=True, zero=True),) * n
+
+
+def _planning_payload(ctl: _Reader | None, pl: _Reader | None, md: _MachineData, model, tcp: str) -> Payload | None:
+    """The load the controller plans with: a ``[planning_load]`` table, the machine data's default load
+    (``[controller] planning_load = "default"``), or None (``"payload"``, the default: the carried payload)."""
+    key = "planning_load"
+    mode = ctl.str(key, "payload") if ctl is not None else "payload"
+    if mode not in ("payload", "default"):
+        raise ctl.fail(key, f"= {mode!r}: expected \"payload\" (plan with the carried payload) or \"default\" "
+                            "(the machine data's DEF_L_M/_CM/_J)")
+    if pl is not None:
+        if ctl is not None and ctl.has(key):
+            raise ctl.fail(key, f"= {mode!r}: the [planning_load] table gives the planning load; give one of the two")
+        load = Payload(_q(pl, "mass_kg", what="planning load mass", zero=True),
+                       _vq(pl, "com_m", 3, [0.0, 0.0, 0.0], what="planning load centre of mass"),
+                       ((0.0,) * 3,) * 3)
+        if pl.has("inertia_kgm2"):
+            ixx, iyy, izz, ixy, ixz, iyz = _inertia_components(pl, "planning load inertia")
+            load = Payload(load.mass_kg, load.com_m, ((ixx, ixy, ixz), (ixy, iyy, iyz), (ixz, iyz, izz)))
+        return _load_in_tcp(pl, "frame", model, load, pl.str("frame", tcp), tcp)
+    if mode == "default":
+        if md.default_load is None:
+            raise ctl.fail(key, "= \"default\": needs the machine data's default load (machine_data.DEF_L_M_kg, "
+                                "DEF_L_CM_mm and DEF_L_J_kgm2)")
+        return md.default_load
+    return None
 
 
 def _read_energy(en: _Reader, axes: list[Axis]) -> EnergyParams:
@@ -1060,12 +1419,16 @@ def _read_counterbalance(cr: _Reader | None, axes: list[Axis]) -> Counterbalance
     return cb
 
 
-def _merge_payload(model, frame: str, payload: Payload) -> None:
-    """Add the payload's inertia to the link that carries ``frame`` (in place, at load)."""
+def _merge_payload(model, frame: str, payload: Payload, sign: float = 1.0) -> None:
+    """Add (``sign`` = 1) or remove (-1) the payload's inertia to or from the link that carries ``frame``
+    (in place: at load, and for :meth:`Robot.planning_robot`'s copy of the model)."""
     import pinocchio as pin
 
     if payload.mass_kg <= 0:
         return
     fr = model.frames[model.getFrameId(frame)]
-    inertia = pin.Inertia(payload.mass_kg, np.array(payload.com_m), np.array(payload.inertia_kgm2))
-    model.inertias[fr.parentJoint] = model.inertias[fr.parentJoint] + fr.placement.act(inertia)
+    inertia = fr.placement.act(pin.Inertia(payload.mass_kg, np.array(payload.com_m), np.array(payload.inertia_kgm2)))
+    if sign > 0:
+        model.inertias[fr.parentJoint] = model.inertias[fr.parentJoint] + inertia
+    else:
+        model.inertias[fr.parentJoint] = model.inertias[fr.parentJoint] - inertia
