@@ -1,0 +1,352 @@
+"""Robot files from KR C4 machine data (issue #25): every figure the loader derives is recomputed here
+from the raw values in the TOML file, independently of the loader; the planning load, the new
+[controller] keys, the variant geometry and the errors of a bad [machine_data] table."""
+
+import copy
+import math
+import tomllib
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from viaopt.errors import RobotFileError
+from viaopt.robot import dynamics as dyn
+from viaopt.robot import load_robot
+from viaopt.robot.model import DATA_DIR, Payload, builtin_names, robot_from_dict
+
+VARIANTS = ["kr210-extra", "kr210-prime"]
+G = 9.81  # the robot files' gravity [m/s^2]
+
+# the axis speeds [deg/s] the sheet derives (/work/shared/robot-data/kr210-machine-data.md, section 2)
+SHEET_AXIS_SPEEDS = {
+    "kr210-extra": [123.27, 114.71, 112.03, 178.54, 172.33, 219.44],
+    "kr210-prime": [105.12, 106.76, 114.23, 135.75, 128.78, 205.87],
+}
+
+
+def _doc(name: str) -> dict:
+    return tomllib.loads((DATA_DIR / f"{name}.toml").read_text())
+
+
+def _raw(name: str) -> dict:
+    return _doc(name)["machine_data"]
+
+
+def _ratio(text: str) -> float:
+    """KRL ``{N n, D d}`` written ``"n/d"``: the ratio's magnitude, parsed here on its own."""
+    num, den = text.split("/")
+    return abs(int(num) / int(den))
+
+
+def _build(doc: dict, name: str = "kr210-extra"):
+    return robot_from_dict(doc, DATA_DIR / f"{name}.toml")
+
+
+# ----------------------------------------------------------------------------- derived figures
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_closed_form_axis_speed_from_machine_data(name):
+    raw, robot = _raw(name), load_robot(name)
+    expect = [rpm * 6.0 / _ratio(r) for rpm, r in zip(raw["VEL_AXIS_MA_rpm"], raw["RAT_MOT_AX"])]  # deg/s
+    np.testing.assert_allclose(np.degrees(robot.v_max), expect, rtol=1e-12)
+    np.testing.assert_allclose(np.degrees(robot.v_max), SHEET_AXIS_SPEEDS[name], atol=0.01)
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_closed_form_gear_ratio_limits_jerk_and_gear_torque_from_machine_data(name):
+    raw, robot = _raw(name), load_robot(name)
+    np.testing.assert_allclose(robot.gear_ratio, [_ratio(r) for r in raw["RAT_MOT_AX"]], rtol=1e-15)
+    # the fraction is kept exact: |N/D| rounded once
+    assert robot.gear_ratio[0] == float(abs(Fraction(raw["RAT_MOT_AX"][0])))
+    np.testing.assert_allclose(robot.q_min, np.radians(raw["SOFTN_END_deg"]), rtol=1e-15)
+    np.testing.assert_allclose(robot.q_max, np.radians(raw["SOFTP_END_deg"]), rtol=1e-15)
+    np.testing.assert_allclose(robot.j_max, np.radians(raw["AXIS_JERK_deg_s3"]), rtol=1e-15)
+    np.testing.assert_allclose(robot.max_gear_torque, raw["DYN_DAT_37_42_Nm"], rtol=0)
+    for axis, speeds, torques in zip(robot.axes, raw["DYN_DAT_423_492_speeds_rad_s"],
+                                     raw["DYN_DAT_423_492_torques_Nm"]):
+        assert axis.torque_speed_curve == tuple(zip(speeds, torques))
+
+
+@pytest.mark.parametrize("name,filter_s", [("kr210-extra", 0.228), ("kr210-prime", 0.204)])
+def test_closed_form_filter_seconds_and_approximation_distance_radians(name, filter_s):
+    raw, robot = _raw(name), load_robot(name)
+    assert robot.ptp_filter_s == pytest.approx(raw["DEF_FLT_PTP"] / 1000.0, rel=1e-15) == filter_s
+    assert robot.apo_dis_ptp_rad == pytest.approx([math.pi / 2] * 6, rel=1e-15)  # 90 deg each
+    np.testing.assert_allclose(robot.apo_dis_ptp_rad, np.radians(raw["APO_DIS_PTP_deg"]), rtol=1e-15)
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_closed_form_inferred_motor_torque_is_the_curve_s_first_torque_over_the_ratio(name):
+    raw, robot = _raw(name), load_robot(name)
+    expect = [t[0] / _ratio(r) for t, r in zip(raw["DYN_DAT_423_492_torques_Nm"], raw["RAT_MOT_AX"])]
+    np.testing.assert_allclose(robot.max_motor_torque, expect, rtol=1e-6)  # written to 7 digits
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_closed_form_default_load_in_the_tcp_frame(name):
+    """$DEF_L_CM (270, 0, 240) mm refers to KUKA's $FLANGE (URDF tool0: z out of the flange); the TCP
+    frame "flange" has x out of the flange and z along tool0's -x: the centre is (0.24, 0, -0.27) m."""
+    doc = _doc(name)
+    doc["controller"]["planning_load"] = "default"
+    load = _build(doc, name).planning_payload
+    assert load.mass_kg == 210.0
+    np.testing.assert_allclose(load.com_m, [0.24, 0.0, -0.27], atol=1e-15)
+    np.testing.assert_allclose(load.inertia_kgm2, np.eye(3) * 105.0, atol=1e-12)
+
+
+# ----------------------------------------------------------------------------- geometry
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_closed_form_forward_kinematics_gives_the_machine_data_lengths(name):
+    raw, robot = _raw(name), load_robot(name)
+    a, b, h = raw["LENGTH_A_mm"] / 1e3, raw["LENGTH_B_mm"] / 1e3, raw["TIRORO_Z_mm"] / 1e3
+    wx, wz, fl = raw["TX3P3_X_mm"] / 1e3, raw["TX3P3_Z_mm"] / 1e3, raw["TFLWP_Z_mm"] / 1e3
+    zero, home = np.zeros(6), np.radians([0, -90, 90, 0, 0, 0])
+    # all axes 0: upper arm and forearm stretched forward, A4's axis wz above A3's
+    np.testing.assert_allclose(dyn.joint_positions(robot, zero)[1], [a, 0, h], atol=1e-12)  # A2
+    np.testing.assert_allclose(dyn.frame_positions(robot, zero), [a + b + wx + fl, 0, h + wz], atol=1e-12)
+    # home: upper arm vertical, forearm horizontal
+    np.testing.assert_allclose(dyn.joint_positions(robot, home)[2], [a, 0, h + b], atol=1e-12)  # A3
+    np.testing.assert_allclose(dyn.joint_positions(robot, home)[4], [a + wx, 0, h + b + wz], atol=1e-12)  # wrist
+    np.testing.assert_allclose(dyn.frame_positions(robot, home), [a + wx + fl, 0, h + b + wz], atol=1e-12)
+    # the shipped numbers, as KUKA's own kr210_r2700_extra description gives them for the extra
+    if name == "kr210-extra":
+        np.testing.assert_allclose(dyn.frame_positions(robot, home), [1.765, 0, 1.784], atol=1e-12)
+
+
+def test_variant_urdfs_change_only_joint_origins_of_kr210_urdf():
+    import re
+
+    base = (DATA_DIR / "kr210.urdf").read_text().split("-->", 1)[1]
+    for name in ("kr210_r2700_extra", "kr210_r2700_prime"):
+        text = (DATA_DIR / f"{name}.urdf").read_text().split("-->", 1)[1]
+        a, b = base.splitlines(), text.splitlines()
+        assert len(a) == len(b)
+        changed = [(x, y) for x, y in zip(a, b) if x != y]
+        assert changed and changed[0][1].strip() == f'<robot name="{name}_viaopt">'
+        for x, y in changed[1:]:  # only joint origins' xyz, never an inertial's (those are the -2's)
+            assert re.sub(r'xyz="[^"]*"', "", x) == re.sub(r'xyz="[^"]*"', "", y) and "<origin rpy=" in x
+
+
+# ----------------------------------------------------------------------------- planning load
+
+
+def test_closed_form_planning_robot_gravity_differs_by_the_point_mass_difference():
+    """Home pose: the flange points forward, horizontally.  The gravity torques of the planning robot
+    (210 kg default load) and the carrying robot (200 kg payload) differ by point masses' moments about
+    the horizontal axes A2, A3 (both at the wrist's x minus TX3P3 X) and A5 (at the wrist point):
+    g (m_plan d_plan - m_pay d_pay), negative since a load forward of an axis lowers the potential
+    energy as the angle grows; A1, A4 and A6 feel nothing (vertical axis, load below the A4/A6 axis)."""
+    doc = _doc("kr210-extra")
+    doc["controller"]["planning_load"] = "default"
+    robot = _build(doc)
+    raw, pay = doc["machine_data"], doc["payload"]
+    q = np.radians([0, -90, 90, 0, 0, 0])
+    wx, fl = raw["TX3P3_X_mm"] / 1e3, raw["TFLWP_Z_mm"] / 1e3
+    out_plan = raw["DEF_L_CM_mm"][2] / 1e3  # along the flange normal (KUKA Z)
+    out_pay = pay["com_m"][0]  # along the TCP frame's x = the flange normal
+    m_plan, m_pay = raw["DEF_L_M_kg"], pay["mass_kg"]
+    d23 = -G * (m_plan * (wx + fl + out_plan) - m_pay * (wx + fl + out_pay))
+    d5 = -G * (m_plan * (fl + out_plan) - m_pay * (fl + out_pay))
+    planning = robot.planning_robot()
+    np.testing.assert_allclose(dyn.gravity(planning, q) - dyn.gravity(robot, q), [0, d23, d23, 0, d5, 0],
+                               atol=1e-9)
+    # and the carrying robot's own payload, against the bare arm: the same closed form
+    bare = load_robot("kr210-extra", payload_kg=0.0)
+    np.testing.assert_allclose(dyn.gravity(robot, q)[[1, 4]] - dyn.gravity(bare, q)[[1, 4]],
+                               [-G * m_pay * (wx + fl + out_pay), -G * m_pay * (fl + out_pay)], atol=1e-9)
+
+
+def test_closed_form_planning_robot_inertia_about_a6():
+    """About A6 (the flange normal): the default load's 105 kg m^2 plus 210 kg at 0.27 m from the axis,
+    instead of the payload block's m (b_y^2 + b_z^2)/12 on the axis."""
+    doc = _doc("kr210-extra")
+    doc["controller"]["planning_load"] = "default"
+    robot = _build(doc)
+    q = np.radians([0, -90, 90, 0, 0, 0])
+    bx, by, bz = doc["payload"]["box_m"]
+    expect = 105.0 + 210.0 * 0.27**2 - 200.0 * (by**2 + bz**2) / 12.0
+    got = dyn.mass_matrix(robot.planning_robot(), q)[5, 5] - dyn.mass_matrix(robot, q)[5, 5]
+    assert got == pytest.approx(expect, rel=1e-12)
+
+
+def test_planning_robot_is_built_once_and_shares_everything_but_the_model():
+    doc = _doc("kr210-extra")
+    doc["controller"]["planning_load"] = "default"
+    robot = _build(doc)
+    planning = robot.planning_robot()
+    assert planning is robot.planning_robot()  # cached
+    assert planning.planning_robot() is planning and planning.planning_payload is None
+    assert planning.payload == robot.planning_payload and robot.payload.mass_kg == 200.0
+    assert planning.axes is robot.axes and planning.energy is robot.energy
+    assert planning.counterbalance is robot.counterbalance and planning.model is not robot.model
+    assert planning.ptp_filter_s == robot.ptp_filter_s and planning.apo_dis_ptp_rad == robot.apo_dis_ptp_rad
+    # the carrying robot's model is untouched, and --payload changes the carried load only
+    np.testing.assert_allclose(dyn.gravity(robot, np.zeros(6)), dyn.gravity(_build(_doc("kr210-extra")), np.zeros(6)))
+    light = robot_from_dict(doc, DATA_DIR / "kr210-extra.toml", payload_kg=0.0)
+    assert light.payload.mass_kg == 0.0 and light.planning_payload == robot.planning_payload
+
+
+def test_planning_load_absent_or_payload_plans_with_the_carried_payload():
+    for mode in (None, "payload"):
+        doc = _doc("kr210-extra")
+        doc["controller"].pop("planning_load")
+        if mode is not None:
+            doc["controller"]["planning_load"] = mode
+        robot = _build(doc)
+        assert robot.planning_payload is None and robot.planning_robot() is robot
+
+
+def test_closed_form_explicit_planning_load_table_with_principal_moments():
+    doc = _doc("kr210-extra")
+    doc["controller"].pop("planning_load")
+    doc["planning_load"] = {"mass_kg": 50.0, "com_m": [0.1, 0.0, 0.2], "inertia_kgm2": [1.0, 2.0, 3.0]}
+    assert _build(doc).planning_payload == Payload(50.0, (0.1, 0.0, 0.2), ((1.0, 0, 0), (0, 2.0, 0), (0, 0, 3.0)))
+    # given in KUKA's flange frame (tool0): x_tool0 = -z_flange, z_tool0 = x_flange
+    doc["planning_load"]["frame"] = "tool0"
+    load = _build(doc).planning_payload
+    np.testing.assert_allclose(load.com_m, [0.2, 0.0, -0.1], atol=1e-15)
+    np.testing.assert_allclose(np.diag(load.inertia_kgm2), [3.0, 2.0, 1.0], atol=1e-15)
+
+
+def test_payload_inertia_as_three_principal_moments_equals_the_six_components():
+    doc = _doc("kr210-extra")
+    del doc["payload"]["box_m"]
+    doc["payload"]["inertia_kgm2"] = [4.0, 5.0, 6.0]
+    three = _build(doc).payload
+    doc["payload"]["inertia_kgm2"] = [4.0, 5.0, 6.0, 0.0, 0.0, 0.0]
+    assert three == _build(doc).payload
+
+
+# ----------------------------------------------------------------------------- [controller] keys
+
+
+@pytest.mark.parametrize("value,expect", [
+    (150, 0.15), (0, 0.0), (12.5, 0.0125),
+])
+def test_closed_form_controller_ptp_filter_ms_without_machine_data(value, expect):
+    doc = tomllib.loads((DATA_DIR / "kr210.toml").read_text())
+    doc["controller"] = {"ptp_filter_ms": value}
+    assert robot_from_dict(doc, DATA_DIR / "kr210.toml").ptp_filter_s == pytest.approx(expect, rel=1e-15)
+
+
+@pytest.mark.parametrize("value,expect_deg", [
+    (45, [45.0] * 6), ([10, 20, 30, 40, 50, 60], [10, 20, 30, 40, 50, 60]), (0, [0.0] * 6),
+])
+def test_closed_form_controller_apo_dis_ptp_deg_without_machine_data(value, expect_deg):
+    doc = tomllib.loads((DATA_DIR / "kr210.toml").read_text())
+    doc["controller"] = {"apo_dis_ptp_deg": value}
+    got = robot_from_dict(doc, DATA_DIR / "kr210.toml").apo_dis_ptp_rad
+    np.testing.assert_allclose(got, np.radians(expect_deg), rtol=1e-15)
+
+
+def test_existing_builtin_robots_keep_the_defaults_of_the_new_fields():
+    for name in ("kr210", "kr210t", "kr210c", "kr16"):
+        robot = load_robot(name)
+        assert robot.ptp_filter_s == 0.0 and robot.apo_dis_ptp_rad is None
+        assert robot.planning_payload is None and robot.planning_robot() is robot
+        assert all(a.torque_speed_curve == () for a in robot.axes)
+
+
+def test_builtin_names_list_the_machine_data_robots():
+    assert {"kr210-extra", "kr210-prime"} <= set(builtin_names())
+    assert load_robot("kr210-extra").name == "KR 210 R2700 extra (machine data)"
+    assert load_robot("KR210-PRIME").name == "KR 210 R2700 prime (machine data)"
+
+
+# ----------------------------------------------------------------------------- errors
+
+
+def _set(doc: dict, path: tuple, value):
+    node = doc
+    for k in path[:-1]:
+        node = node[k]
+    if value is _DELETE:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+
+
+_DELETE = object()
+
+
+@pytest.mark.parametrize("path,value,expect", [
+    # a figure the machine data sets, given again in an axis table
+    (("axes", 0, "max_velocity_deg_s"), 105.0, r"axes\[0\]\.max_velocity_deg_s = 105\.0: the machine data sets it "
+                                              r"\(machine_data\.VEL_AXIS_MA_rpm\)"),
+    (("axes", 2, "gear_ratio"), 250.0, r"axes\[2\]\.gear_ratio .*machine data sets it \(machine_data\.RAT_MOT_AX\)"),
+    (("axes", 5, "max_jerk_deg_s3"), 1e4, r"axes\[5\]\.max_jerk_deg_s3 .*machine_data\.AXIS_JERK_deg_s3"),
+    (("axes", 1, "min_deg"), -140.0, r"axes\[1\]\.min_deg .*machine_data\.SOFTN_END_deg"),
+    (("axes", 3, "max_gear_torque_Nm"), 2000.0, r"axes\[3\]\.max_gear_torque_Nm .*machine_data\.DYN_DAT_37_42_Nm"),
+    (("controller", "ptp_filter_ms"), 100.0, r"controller\.ptp_filter_ms = 100\.0: the machine data sets it "
+                                             r"\(machine_data\.DEF_FLT_PTP\)"),
+    (("controller", "apo_dis_ptp_deg"), 45.0, r"controller\.apo_dis_ptp_deg .*machine_data\.APO_DIS_PTP_deg"),
+    # bad raw values
+    (("machine_data", "RAT_MOT_AX", 1), "abc", r"machine_data\.RAT_MOT_AX: A2 = 'abc': expected a fraction \"N/D\""),
+    (("machine_data", "RAT_MOT_AX", 1), "-4472/19.5", r"machine_data\.RAT_MOT_AX: A2 = '-4472/19\.5'"),
+    (("machine_data", "RAT_MOT_AX", 0), -219.03, r"machine_data\.RAT_MOT_AX: A1 = -219\.03: expected a fraction"),
+    (("machine_data", "RAT_MOT_AX", 3), "0/115", r"machine_data\.RAT_MOT_AX: A4 = '0/115': a zero ratio"),
+    (("machine_data", "RAT_MOT_AX", 3), "-17391/0", r"machine_data\.RAT_MOT_AX: A4 = '-17391/0': a zero denominator"),
+    (("machine_data", "RAT_MOT_AX"), ["-241/1"] * 5, r"machine_data\.RAT_MOT_AX: expected a list of 6 fractions"),
+    (("machine_data", "RAT_MOT_AX", 0), "1/1000000", r"machine_data\.RAT_MOT_AX: A1: gear_ratio = \|RAT_MOT_AX\| = "
+                                                    r"1e-06 is outside"),
+    (("machine_data", "VEL_AXIS_MA_rpm"), [4500.0] * 7, r"machine_data\.VEL_AXIS_MA_rpm: expected a list of 6 numbers"),
+    (("machine_data", "VEL_AXIS_MA_rpm", 2), "fast", r"machine_data\.VEL_AXIS_MA_rpm: expected finite numbers"),
+    (("machine_data", "VEL_AXIS_MA_rpm", 2), -4500.0, r"machine_data\.VEL_AXIS_MA_rpm = .*A3 = -4500\.0 rpm is outside"),
+    (("machine_data", "RAT_MOT_AX"), _DELETE, r"machine_data\.VEL_AXIS_MA_rpm: needs machine_data\.RAT_MOT_AX"),
+    (("machine_data", "AXIS_JERK_deg_s3", 4), float("nan"), r"machine_data\.AXIS_JERK_deg_s3: expected finite"),
+    (("machine_data", "SOFTP_END_deg", 1), -170.0, r"machine_data\.SOFTP_END_deg: A2 = -170: must be > SOFTN_END_deg"),
+    (("machine_data", "DEF_FLT_PTP"), -1, r"machine_data\.DEF_FLT_PTP = -1: must be >= 0"),
+    (("machine_data", "DEF_FLT_PTP"), "228", r"machine_data\.DEF_FLT_PTP: expected a number"),
+    (("machine_data", "APO_DIS_PTP_deg"), [90.0] * 5, r"machine_data\.APO_DIS_PTP_deg: expected a list of 6"),
+    (("machine_data", "DYN_DAT_423_492_speeds_rad_s", 2), [1.21, 1.0, 1.88, 1.96],
+     r"machine_data\.DYN_DAT_423_492_speeds_rad_s: A3 = \[1\.21, 1\.0, 1\.88, 1\.96\]: the speeds must rise"),
+    (("machine_data", "DYN_DAT_423_492_torques_Nm", 0), [5988.1, 4502.77, 2891.09],
+     r"machine_data\.DYN_DAT_423_492_torques_Nm: expected 6 lists of 4 numbers"),
+    (("machine_data", "DYN_DAT_423_492_torques_Nm"), _DELETE,
+     r"machine_data\.DYN_DAT_423_492_torques_Nm: missing: the torque-speed curve needs both"),
+    (("machine_data", "DEF_L_J_kgm2"), _DELETE, r"machine_data\.DEF_L_J_kgm2: missing: the default load needs all"),
+    (("machine_data", "flange_frame"), "wrist", r"machine_data\.flange_frame = 'wrist': no such frame in the URDF"),
+    (("machine_data", "source"), _DELETE, r"machine_data\.source: missing"),
+    (("machine_data", "VEL_AXIS_MA"), [4500.0] * 6, r"machine_data\.VEL_AXIS_MA: unknown key; did you mean "
+                                                    r"'VEL_AXIS_MA_rpm'\?"),
+    # the planning load
+    (("controller", "planning_load"), "tool", r"controller\.planning_load = 'tool': expected \"payload\""),
+    (("planning_load",), {"mass_kg": 10.0}, r"controller\.planning_load = 'payload': the \[planning_load\] table "
+                                            r"gives the planning load; give one of the two"),
+])
+def test_regression_bad_machine_data_is_a_robot_file_error_naming_the_key(path, value, expect):
+    doc = copy.deepcopy(_doc("kr210-extra"))
+    _set(doc, path, value)
+    with pytest.raises(RobotFileError, match=expect):
+        _build(doc)
+
+
+def test_regression_default_planning_load_without_machine_data_names_the_key():
+    doc = tomllib.loads((DATA_DIR / "kr210.toml").read_text())
+    doc["controller"] = {"planning_load": "default"}
+    with pytest.raises(RobotFileError, match=r"controller\.planning_load = \"default\": needs the machine data's "
+                                             r"default load"):
+        robot_from_dict(doc, DATA_DIR / "kr210.toml")
+
+
+@pytest.mark.parametrize("old,new,expect", [
+    ('"-4472/19"', '"-4472/x"', r"machine_data\.RAT_MOT_AX: A2 = '-4472/x'.* \(line {line}\)"),
+    ("DEF_FLT_PTP = 228", "DEF_FLT_PTP = -228", r"machine_data\.DEF_FLT_PTP = -228: must be >= 0 \(line {line}\)"),
+    ("max_acceleration_deg_s2 = 400.0", "max_acceleration_deg_s2 = 400.0\nmax_velocity_deg_s = 100.0",
+     r"axes\[0\]\.max_velocity_deg_s = 100\.0: the machine data sets it .* \(line {line}\)"),
+])
+def test_regression_machine_data_errors_give_the_line(tmp_path, old, new, expect):
+    for f in ("kr210-extra.toml", "kr210_r2700_extra.urdf"):
+        (tmp_path / f).write_bytes((DATA_DIR / f).read_bytes())
+    text = (DATA_DIR / "kr210-extra.toml").read_text()
+    assert text.count(old) == 1
+    text = text.replace(old, new)
+    needle = new.splitlines()[-1]
+    line = next(n for n, ln in enumerate(text.splitlines(), 1) if needle in ln)
+    (tmp_path / "kr210-extra.toml").write_text(text)
+    with pytest.raises(RobotFileError, match=expect.format(line=line)):
+        load_robot(robot_file=tmp_path / "kr210-extra.toml")
