@@ -310,6 +310,7 @@ _DELETE = object()
      r"machine_data\.DYN_DAT_423_492_torques_Nm: missing: the torque-speed curve needs both"),
     (("machine_data", "DEF_L_J_kgm2"), _DELETE, r"machine_data\.DEF_L_J_kgm2: missing: the default load needs all"),
     (("machine_data", "flange_frame"), "wrist", r"machine_data\.flange_frame = 'wrist': no such frame in the URDF"),
+    (("machine_data", "flange_frame"), 6, r"machine_data\.flange_frame: expected a string, got 6"),
     (("machine_data", "source"), _DELETE, r"machine_data\.source: missing"),
     (("machine_data", "VEL_AXIS_MA"), [4500.0] * 6, r"machine_data\.VEL_AXIS_MA: unknown key; did you mean "
                                                     r"'VEL_AXIS_MA_rpm'\?"),

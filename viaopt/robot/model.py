@@ -1251,7 +1251,7 @@ def _read_machine_data(md: _Reader | None, model, tcp: str) -> _MachineData:
     if md is None:
         return _MachineData(axes=tuple({} for _ in range(n)))
     md.str("source")  # where the figures come from: required
-    for key in ("model_name", "version"):
+    for key in ("model_name", "version", "flange_frame"):  # recorded (flange_frame: read with the default load)
         md.str(key, "")
     for key in _MD_LENGTH_KEYS:  # recorded, not used: the geometry is the URDF's
         md.num(key, 0.0)
