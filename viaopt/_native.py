@@ -395,20 +395,20 @@ def blend_peaks(check, smp, gear: np.ndarray, open_: np.ndarray) -> np.ndarray:
     every sample belonging to one of them) with gear torques ``gear`` (N, n): the larger of the kinematic
     violation and the torque ratio's peak over ``check.target`` − 1, the peak refined by
     :func:`_group_peaks` (kernel ``blend_peaks``, to rounding: the C library's tanh)."""
+    from .robot import dynamics as dyn
+
     robot = check.robot
     fc, fv = robot.friction(check.temperature_C)
-    if kernels is not None:
+    if kernels is not None and not dyn.robot_has_torque_speed_curves(robot):  # the kernel has constant limits
         n = check.q0.size
         out = np.full(smp.first.size, np.nan)
         kernels.blend_peaks(smp.t.size, n, smp.first.size, np.ascontiguousarray(gear), smp.qd, smp.qdd, smp.t,
                             smp.corner, smp.first, smp.stop, smp.kinematic, *drive_arrays(robot, n, fc, fv),
                             check.target, out)
         return out[open_]
-    from .robot import dynamics as dyn
-
     idx = np.concatenate([np.arange(smp.first[i], smp.stop[i]) for i in open_])
     st = dyn.motor_state_from_gear(robot, gear[idx], smp.qd[idx], smp.qdd[idx], check.temperature_C)
-    tr = dyn.torque_ratio(robot, st.tau, st.gear).max(axis=1) / check.target
+    tr = dyn.torque_ratio(robot, st.tau, st.gear, smp.qd[idx]).max(axis=1) / check.target
     lengths = smp.stop[open_] - smp.first[open_]
     g = np.repeat(np.arange(open_.size), lengths)
     return np.maximum(_group_peaks(smp.t[idx], tr, g, smp.corner[idx]) - 1.0, smp.kinematic[open_])
@@ -495,7 +495,7 @@ def line_worst(ratio, phases: tuple, il: float) -> tuple[float, int]:
     stretched in time by 1/``il``, over the phase-locked samples (end sample excluded: ``ratio.end`` is
     its value, the answer where it is the worst).  Kernel ``line_worst``, to rounding (a sum order, the C
     library's tanh)."""
-    if kernels is not None:
+    if kernels is not None and ratio.speed_limited is None:  # the kernel has constant limits
         r, axis = kernels.line_worst(ratio.table, ratio.K, ratio.n, ratio.coulomb, ratio.omega_s, ratio.J, *phases,
                                      il, *ratio.m)
         return (r, axis) if r >= ratio.end[0] else ratio.end
@@ -536,6 +536,11 @@ def line_ratio_at(ratio, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray, il: flo
     y = (w[:, None, :] @ tab)[:, 0]
     y[:, n:] += ratio.coulomb * np.tanh(np.multiply.outer(sd, ratio.omega_s))
     np.abs(y, out=y)
+    if ratio.speed_limited is not None:  # motor limits falling with speed: (robot, dq)
+        from .robot.dynamics import motor_limit_share
+
+        robot, dq = ratio.speed_limited
+        y[:, n:] /= motor_limit_share(robot, np.multiply.outer(sd, dq))
     k = int(y.argmax())
     return float(y.flat[k]), k % (2 * n) % n
 
@@ -586,7 +591,7 @@ def line_root(ratio, mode: str, lo: float, hi: float, target: float, tolerances:
     Kernel ``line_root``: the compiled root finder (``brent_root``) on the compiled ratio in one call, the
     root ``brent`` (its Python twin, ``controller._brent``) finds on :func:`line_worst`, bit for bit; the
     fallback is :func:`line_root_python`."""
-    if kernels is None:
+    if kernels is None or ratio.speed_limited is not None:  # the kernel has constant limits
         return line_root_python(ratio, mode, lo, hi, target, tolerances, brent)
     if ratio.base_phases is None:
         ratio.acc(1.0)

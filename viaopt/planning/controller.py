@@ -181,8 +181,9 @@ class ControllerPlanner:
         if isinstance(prof, TimeSyncProfile):
             t = _union_times(prof, self.options.samples_per_phase)
             s, sd, sdd, _ = prof.at(t)
-            st = dyn.motor_state(robot, q_a + s * seg_dq, sd * seg_dq, sdd * seg_dq, self.options.temperature_C)
-            r = dyn.torque_ratio(robot, st.tau, st.gear)
+            qd = sd * seg_dq
+            st = dyn.motor_state(robot, q_a + s * seg_dq, qd, sdd * seg_dq, self.options.temperature_C)
+            r = dyn.torque_ratio(robot, st.tau, st.gear, qd)
             k = np.unravel_index(np.argmax(r), r.shape)
             return float(r[k]), int(k[1])
         t = _phase_locked_times(prof, self.options.samples_per_phase, self.options.samples_per_long_phase)
@@ -192,7 +193,7 @@ class ControllerPlanner:
         qd = sd[:, None] * seg_dq
         qdd = sdd[:, None] * seg_dq
         st = dyn.motor_state_from_gear(robot, gear, qd, qdd, self.options.temperature_C)
-        r = dyn.torque_ratio(robot, st.tau, gear)
+        r = dyn.torque_ratio(robot, st.tau, gear, qd)
         k = np.unravel_index(np.argmax(r), r.shape)
         return float(r[k]), int(k[1])
 
@@ -295,7 +296,7 @@ class ControllerPlanner:
     def filter_s(self, robot: Robot) -> float:
         """The PTP setpoint filter's length [s] this planner plans ``robot`` with (0: none)."""
         f = self.options.ptp_filter_s
-        return float(getattr(robot, "ptp_filter_s", 0.0) if f is None else f)
+        return float(robot.ptp_filter_s if f is None else f)
 
     def _plan_time_sync(self, robot: Robot, q_a, dq, rv, ra, rj, mov) -> _SegPlan:
         """plan_segment for ``sync = "time"``: the same adaptation policy on time-synchronized profiles."""
@@ -415,8 +416,13 @@ class ControllerPlanner:
 
     # ------------------------------------------------------------------ sequence
     def plan(self, robot: Robot, start, motions: Sequence[Motion]) -> PlanResult:
-        """Plan a sequence of PTP motions from ``start`` [rad]; see the module docstring."""
+        """Plan a sequence of PTP motions from ``start`` [rad]; see the module docstring.
+
+        The torque adaptation and the blend checks use the load the controller plans with
+        (:meth:`Robot.planning_robot`: the entered load data, or the controller's default load), which
+        may differ from the load the robot carries (what its energy is evaluated with)."""
         check_motions(start, motions)
+        robot = robot.planning_robot()
         q = np.asarray(start, dtype=float)
         plans: list[_SegPlan] = []
         for k, m in enumerate(motions):
@@ -453,7 +459,7 @@ class ControllerPlanner:
             # approximation: earliest start of the next segment
             if not (1.0 <= m.cptp_percent <= 100.0):
                 raise PlanningError(f"$APO.CPTP = {m.cptp_percent:g} %: must be in [1, 100]")
-            r = approximation_share(p.dq, nxt.dq, m.cptp_percent, getattr(robot, "apo_dis_ptp_rad", None))
+            r = approximation_share(p.dq, nxt.dq, m.cptp_percent, robot.apo_dis_ptp_rad)
             t_b = t + p.profile.setpoint_time_at_position(1.0 - r)
             nm = motions[k + 1]
             vlim = robot.v_max * np.maximum(m.vel_percent, nm.vel_percent) / 100.0 * (1 + 1e-9)
@@ -786,6 +792,8 @@ class _LineRatio:
                  m_short: int, m_long: int, temperature_C: float | None, filter_s: float = 0.0):
         self.V, self.A, self.J = V, A, J
         self.filter_s = filter_s
+        # motor limits falling with speed (torque–speed curves): the ratio's NumPy path scales them
+        self.speed_limited = (robot, dq.copy()) if dyn.robot_has_torque_speed_curves(robot) else None
         self.m = (m_short, m_long)
         n = dq.size
         self.n = n

@@ -382,13 +382,43 @@ def potential_energy(robot: Robot, q) -> np.ndarray:
     return out
 
 
-def torque_ratio(robot: Robot, tau, gear) -> np.ndarray:
-    """Utilization ``max(|τ|/τ_max, |τ_gear|/τ_gear,max)`` per sample and axis [-].
+def torque_ratio(robot: Robot, tau, gear, qd=None) -> np.ndarray:
+    """Utilization ``max(|τ|/τ_max(q̇), |τ_gear|/τ_gear,max)`` per sample and axis [-].
 
     ``tau`` motor torques [N·m, motor side] and ``gear`` gear torques [N·m, joint side], (N, n) or
-    (n,); the one rule for "how close to its torque limit is an axis".
+    (n,); the one rule for "how close to its torque limit is an axis".  ``qd`` the axis speeds [rad/s]
+    of the samples, the same shape: where the robot has torque–speed curves the motor limit falls with
+    speed (:func:`motor_limit_share`); None, or a robot without curves: the constant limit.
     """
-    return np.maximum(np.abs(tau) / robot.max_motor_torque, np.abs(gear) / robot.max_gear_torque)
+    tmax = robot.max_motor_torque
+    if qd is not None and robot_has_torque_speed_curves(robot):
+        tmax = tmax * motor_limit_share(robot, qd)
+    return np.maximum(np.abs(tau) / tmax, np.abs(gear) / robot.max_gear_torque)
+
+
+def robot_has_torque_speed_curves(robot: Robot) -> bool:
+    """Whether any axis' motor limit falls with speed (``Axis.torque_speed_curve`` not empty)."""
+    return any(a.torque_speed_curve for a in robot.axes)
+
+
+def motor_limit_share(robot: Robot, qd) -> np.ndarray:
+    """The share of its peak motor torque an axis can give at axis speed ``qd`` [rad/s] (any shape,
+    last axis the robot's axes) [-]: the axis' torque–speed curve (gear-side torque [N·m] at axis speeds
+    [rad/s], KR C4 ``$DYN_DAT[423–492]``) over its first point, interpolated linearly between the points,
+    flat below the first and beyond the last; 1 for an axis without a curve.  The peak
+    (``max_motor_torque``) scales the whole curve, so a calibrated factor on it keeps the curve's shape.
+
+    The one implementation of the speed-dependent limit: the planner's line and blend checks call it
+    (the compiled kernels do not model it; a robot with curves takes their NumPy fallbacks)."""
+    w = np.abs(np.asarray(qd, dtype=float))
+    out = np.ones_like(w)
+    for i, a in enumerate(robot.axes):
+        curve = a.torque_speed_curve
+        if curve:
+            speeds = np.array([c[0] for c in curve], dtype=float)
+            share = np.array([c[1] for c in curve], dtype=float) / float(curve[0][1])
+            out[..., i] = np.interp(w[..., i], speeds, share)
+    return out
 
 
 def max_torque_ratio(robot: Robot, tau, gear) -> float:

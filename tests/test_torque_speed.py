@@ -1,0 +1,109 @@
+"""Motor torque limits that fall with speed (KR C4 ``$DYN_DAT[423–492]`` torque–speed curves) and the
+load the controller plans with: closed forms, the fast line ratio against the sampled torques, the
+planner keeping the falling limit, and the planning load used for planning only."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from viaopt.planning import motion, plan
+from viaopt.robot import dynamics as dyn
+from viaopt.robot import load_robot
+
+
+def _with_curves(robot, curves):
+    """The robot with torque–speed curves ((speed rad/s, gear torque N·m) points) on the axes given."""
+    axes = tuple(dataclasses.replace(a, torque_speed_curve=tuple(curves.get(i, ()))) for i, a in enumerate(robot.axes))
+    return dataclasses.replace(robot, axes=axes)
+
+
+def test_closed_form_motor_limit_share():
+    """A curve 100 N·m at 1 rad/s falling to 50 N·m at 2 rad/s: the full limit up to 1 rad/s, 0.75 at
+    1.5 rad/s, half from 2 rad/s on, for either sign of the speed; an axis without a curve keeps 1."""
+    robot = _with_curves(load_robot("kr210"), {1: [(1.0, 100.0), (2.0, 50.0)]})
+    qd = np.zeros((5, 6))
+    qd[:, 1] = [0.5, 1.0, 1.5, -1.5, 3.0]
+    qd[:, 0] = 3.0
+    share = dyn.motor_limit_share(robot, qd)
+    np.testing.assert_allclose(share[:, 1], [1.0, 1.0, 0.75, 0.75, 0.5], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(share[:, [0, 2, 3, 4, 5]], 1.0)
+    tau = np.ones((5, 6))
+    r = dyn.torque_ratio(robot, tau, np.zeros((5, 6)), qd)
+    np.testing.assert_allclose(r[:, 1], 1.0 / (robot.max_motor_torque[1] * share[:, 1]), rtol=1e-15)
+    assert dyn.robot_has_torque_speed_curves(robot) and not dyn.robot_has_torque_speed_curves(load_robot("kr210"))
+
+
+# curves shaped like the KR 210 R2700 extra's (sheet of its machine data, $DYN_DAT[423–492]): full torque
+# to ~62 % of top speed, falling to ~20 % (A1, A2) or ~90 % (A3) at top speed
+CURVES = {0: [(1.33, 5988.1), (1.81, 4502.77), (2.07, 2891.09), (2.16, 1215.0)],
+          1: [(1.0, 6653.44), (1.3, 5003.07), (1.55, 3212.32), (1.75, 1350.0)],
+          2: [(1.21, 5173.95), (1.64, 5040.27), (1.88, 4895.22), (1.96, 4744.37)]}
+
+
+@pytest.mark.parametrize("filter_s", [0.0, 0.228])
+def test_comparison_speed_limited_line_ratio_matches_the_sampled_torques(filter_s):
+    """The segment's fast ratio with falling limits (line tables, NumPy) against the planner's sampled
+    ratio (A/B/G and the motor model, limits by :func:`dyn.torque_ratio` with the speeds), on T1's A2
+    line: unscaled, acceleration-scaled and time-stretched, with and without the setpoint filter."""
+    from viaopt.planning.controller import ControllerPlanner, _LineRatio
+    from viaopt.planning.profiles import double_s, filtered_trapezoid
+
+    robot = _with_curves(load_robot("kr210"), CURVES)
+    q_a, q_b = np.radians([0, -5, 0, 0, 0, 0.0]), np.radians([0, -140, 0, 0, 0, 0.0])
+    dq = q_b - q_a
+    pl = ControllerPlanner(ptp_filter_s=filter_s)
+    coeffs = pl._line_coefficients(robot, q_a, dq)
+    V, A, J = (float(x[1] / abs(dq[1])) for x in (robot.v_max, robot.a_max, robot.j_max))
+    fast = _LineRatio(robot, dq, coeffs, V, A, J, 12, 40, None, filter_s)
+    assert fast.speed_limited is not None
+    for kappa, lam in ((1.0, 1.0), (0.6, 1.0), (1.0, 1.4)):
+        if filter_s:
+            prof = filtered_trapezoid(1.0, V / lam, A * kappa / lam**2, filter_s)
+        else:
+            prof = double_s(1.0, V, A * kappa, J) if lam == 1.0 else double_s(1.0, V, A, J).scaled_in_time(lam)
+        slow = pl._torque_ratio(robot, dq, coeffs, prof)
+        got = fast.acc(kappa) if lam == 1.0 else fast.time(lam)
+        assert got[0] == pytest.approx(slow[0], rel=1e-9) and got[1] == slow[1]
+
+
+def test_property_planner_keeps_the_falling_limit():
+    """T1's initial motion (A2 alone, fast) with A2's limit falling to 20 % at top speed: the motion is
+    slower than with the constant limit, and RNEA on the planned trajectory at 4001 times keeps the
+    speed-dependent ratio within the target (plus the sampling's share); the constant-limit plan
+    breaks the falling limit."""
+    base = load_robot("kr210")
+    robot = _with_curves(base, CURVES)
+    q_a, q_b = np.radians([0, -5, 0, 0, 0, 0.0]), np.radians([0, -140, 0, 0, 0, 0.0])
+    fast, slow = plan(base, q_a, [motion(q_b)]), plan(robot, q_a, [motion(q_b)])
+    assert slow.duration > fast.duration * 1.01
+
+    def worst(res):
+        t = np.linspace(0, res.duration, 4001)
+        q, qd, qdd, _ = res.trajectory.at_full(t)
+        st = dyn.motor_state(robot, q, qd, qdd)
+        return float(dyn.torque_ratio(robot, st.tau, st.gear, qd).max())
+
+    assert worst(slow) <= 0.995 + 2e-3
+    assert worst(fast) > 1.0
+
+
+def test_comparison_planner_plans_with_the_planning_load():
+    """A robot whose controller plans with the 210 kg default load ($DEF_L_M at $DEF_L_CM, $DEF_L_J)
+    while it carries 200 kg at 0.1 m: its plans are those of the robot carrying the planning load
+    (bit for bit) and differ from those of the carried load; its own payload is unchanged."""
+    from viaopt.robot.model import Payload
+
+    base = load_robot("kr210")
+    load = Payload(mass_kg=210.0, com_m=(0.27, 0.0, 0.24), inertia_kgm2=((105.0, 0.0, 0.0), (0.0, 105.0, 0.0), (0.0, 0.0, 105.0)))
+    robot = dataclasses.replace(base, planning_payload=load)
+    assert robot.planning_robot() is robot.planning_robot() and robot.planning_robot().payload == load
+    assert robot.payload == base.payload
+    q_a, q_b = np.radians([0, -5, 0, 0, 0, 0.0]), np.radians([0, -140, 0, 0, 0, 0.0])
+    via = np.radians([-0.3, -69.9, -42.7, 0.4, -105.8, 0])
+    motions = [motion(via, approximate=True), motion(q_b)]
+    planned = plan(robot, q_a, motions)
+    carried = plan(robot.planning_robot(), q_a, motions)
+    assert planned.duration == carried.duration
+    assert [m.t_start for m in planned.motions] == [m.t_start for m in carried.motions]
+    assert abs(planned.duration - plan(base, q_a, motions).duration) > 1e-3
