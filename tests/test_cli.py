@@ -28,6 +28,12 @@ def test_cli_robots_json():
     ax = d["robots"][0]["axes"][0]
     assert {"name", "min_deg", "max_deg", "max_velocity_deg_s", "gear_ratio", "max_motor_torque_Nm"} <= set(ax)
     assert set(d["robots"][0]["energy"]) == {"P_l_grid_W", "P_l_DC_W", "P_brk_W"}
+    by_id = {x["id"]: x for x in d["robots"]}
+    extra, kr210 = by_id["kr210-extra"], by_id["kr210"]
+    assert extra["ptp_filter_ms"] == 228 and extra["apo_dis_ptp_deg"] == [90.0] * 6 and extra["torque_speed_curves"]
+    assert kr210["ptp_filter_ms"] == 0 and kr210["apo_dis_ptp_deg"] is None and kr210["planning_load"] is None
+    text = viaopt("robots").stdout
+    assert "PTP filter 228 ms, $APO_DIS_PTP 90/90/90/90/90/90 deg, plans with the payload, motor limits fall" in text
 
 
 def test_cli_evaluate_json_and_trace(tmp_path):

@@ -36,10 +36,25 @@ def robots_tables(descriptions: list[dict]) -> list:
                       f"{a['max_acceleration_deg_s2']:.0f}", f"{a['gear_ratio']:g}", f"{a['max_motor_torque_Nm']:.2f}")
         e = d["energy"]
         out += [t, Text(f"energy: P_l,grid {e['P_l_grid_W']:g} W, P_l,DC {e['P_l_DC_W']:g} W, "
-                        f"P_brk {e['P_brk_W']:g} W")]
+                        f"P_brk {e['P_brk_W']:g} W"), Text(_controller_line(d))]
         if d.get("description"):
             out.append(Text(d["description"]))
     return out
+
+
+def _controller_line(d: dict) -> str:
+    """The controller settings of a robot's description in one line."""
+    parts = [f"controller: {d['sync']} synchronization, blends {d['blend_rule']}"]
+    f = d.get("ptp_filter_ms") or 0.0
+    parts.append(f"PTP filter {f:g} ms" if f else "no PTP filter")
+    apo = d.get("apo_dis_ptp_deg")
+    if apo:
+        parts.append("$APO_DIS_PTP " + ("/".join(f"{x:g}" for x in apo)) + " deg")
+    load = d.get("planning_load")
+    parts.append(f"plans with a {load['mass_kg']:g} kg load" if load else "plans with the payload")
+    if d.get("torque_speed_curves"):
+        parts.append("motor limits fall with speed")
+    return ", ".join(parts)
 
 
 def evaluation_table(d: dict, title: str) -> Table:

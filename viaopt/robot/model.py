@@ -450,6 +450,12 @@ class Robot:
             "sync": self.sync,
             "blend_rule": self.blend_rule,
             "blend_acceleration_limit": self.blend_acceleration_limit,
+            "ptp_filter_ms": round(self.ptp_filter_s * 1000.0, 6),
+            "apo_dis_ptp_deg": None if self.apo_dis_ptp_rad is None else
+            [round(math.degrees(x), 6) for x in self.apo_dis_ptp_rad],
+            "planning_load": None if self.planning_payload is None else {
+                "mass_kg": self.planning_payload.mass_kg, "com_m": list(self.planning_payload.com_m)},
+            "torque_speed_curves": any(a.torque_speed_curve for a in self.axes),
             "description": self.description,
             "energy": {
                 "P_l_grid_W": self.energy.P_l_grid_W,
