@@ -243,6 +243,10 @@ def test_identifiability_two_steps_recover_the_filter_and_torque_from_times_then
     assert res.doc["controller"]["ptp_filter_ms"] == pytest.approx(got["ptp_filter"])
     for rf in res.fit:
         assert abs(rf.time_error_percent) < 0.2 and abs(rf.energy_error_percent) < 0.5
+    # after step 1 the times fit and the energies not yet (P_l,DC still at its start)
+    assert len(res.step_fits) == 2 and res.step_fits[1] == res.fit
+    assert all(abs(rf.time_error_percent) < 0.2 for rf in res.step_fits[0])
+    assert all(rf.energy_error_percent < -1.0 for rf in res.step_fits[0])
 
 
 def test_time_only_fit_ignores_the_energies(tmp_path, kr210):

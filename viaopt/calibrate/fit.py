@@ -204,6 +204,9 @@ class CalibrationResult:
         The fitted drive file (a dict as from tomllib), ready for :func:`write_robot_file`.
     nfev : int
         Model evaluations (all programs once) used by the main fit.
+    step_fits : list of list of RowFit
+        Every row predicted after each step of :func:`calibrate_in_steps` (one list per step; the last
+        is ``fit``): what a later step moved, e.g. the travel times an energy step shifted.
     """
 
     parameters: list[ParameterResult]
@@ -216,6 +219,7 @@ class CalibrationResult:
     doc: dict = field(repr=False)
     nfev: int = 0
     x: np.ndarray = field(default=None, repr=False)
+    step_fits: list = field(default_factory=list, repr=False)
 
 
 # ---------------------------------------------------------------------------------- evaluation
@@ -401,7 +405,7 @@ def calibrate_in_steps(measurements_path: str | Path | Sequence[Measurement], ro
     path = Path(robot.source)
     doc = robot_doc if robot_doc is not None else tomllib.loads(path.read_text(encoding="utf-8"))
     all_idx = list(range(len(rows)))
-    params, not_ident, messages, success, nfev, xs = [], [], [], True, 0, []
+    params, not_ident, messages, success, nfev, xs, step_fits = [], [], [], True, 0, [], []
     d, sol, preds = doc, None, None
     for k, opts in enumerate(steps):
         label = "fit" if len(steps) == 1 else f"fit, step {k + 1} ({opts.residuals})"
@@ -414,7 +418,8 @@ def calibrate_in_steps(measurements_path: str | Path | Sequence[Measurement], ro
         nfev += n
         xs.append(sol.x)
         d = pset.apply(sol.x)
-    fit = _rowfits(rows, all_idx, preds)
+        step_fits.append(_rowfits(rows, all_idx, preds))
+    fit = step_fits[-1]
     cv: list = []
     if first.cv:
         groups = list(dict.fromkeys(r.group for r in rows))
@@ -435,7 +440,7 @@ def calibrate_in_steps(measurements_path: str | Path | Sequence[Measurement], ro
         cv = [rf for _, rf in sorted(cv, key=lambda c: c[0])]
     x = np.concatenate(xs) if xs else np.zeros(0)
     message = messages[0] if len(messages) == 1 else "; ".join(f"step {k + 1}: {m}" for k, m in enumerate(messages))
-    return CalibrationResult(params, fit, cv, success, message, float(sol.cost), not_ident, d, nfev, x)
+    return CalibrationResult(params, fit, cv, success, message, float(sol.cost), not_ident, d, nfev, x, step_fits)
 
 
 def _fit(doc: dict, path: Path, rows, idx: list[int], opts: CalibrationOptions,

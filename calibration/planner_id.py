@@ -1,0 +1,138 @@
+"""Identify the KR C4's PTP planner from the paper's travel times, then the energy model from its
+energies, per planner structure, with leave-one-trajectory-out (LOTO) cross-validation.
+
+Step 1 fits the planner's free parameters (machine-data accelerations, peak motor torques, which scale
+the torque-speed curves, the PTP filter length, and the payload where the controller plans with it) to
+the 13 travel times alone: a travel time depends on the planner alone, so no energy parameter may
+fix a time error.  Step 2 fits the energy parameters (rotor inertias, friction, the constant losses,
+and the payload where the controller plans with its default load instead) to the 13 energies, from
+step 1's file.  Cross-validation runs both steps on three trajectories and predicts the fourth.
+
+A thin script over :func:`viaopt.calibrate.calibrate_in_steps`; the optimizer's output is never fitted
+to anything.
+
+Run:  python calibration/planner_id.py [--only NAME,...] [--out calibration/logs-planner] [--max-nfev N]
+      python calibration/planner_id.py --markdown   (the tables of every JSON in --out)
+Prints one JSON line per structure (and writes ``<out>/<name>.json`` and ``<name>.toml``, the fit on all
+rows).  ``--measurements`` takes another table (e.g. T2's other reading of A1).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(HERE))
+
+from structures import MEASUREMENTS, PAYLOAD, markdown, parameter_table, summary  # noqa: E402
+
+from viaopt.calibrate import (  # noqa: E402 - after the path of a checkout without install
+    CalibrationOptions,
+    calibrate_in_steps,
+    read_measurements,
+    write_robot_file,
+)
+from viaopt.robot.model import DATA_DIR, robot_from_dict  # noqa: E402
+
+#: planner parameters of step 1 (travel times); the payload's are added where the controller plans with it
+PLANNER = ["acc_A1", "acc_A2", "acc_A3", "acc_A456", "motor_A1", "motor_A2", "motor_A3", "motor_A5", "motor_A46"]
+PAYLOAD_PARAMETERS = ["payload_com_x", "payload_inertia"]
+#: energy parameters of step 2 (energies), with the planner fixed
+ENERGY = ["rotor_A123", "rotor_A456", "coulomb_A123", "coulomb_A456", "viscous_A123456", "P_l_grid", "P_l_DC"]
+BOUNDS = {"payload_com_x": (0.05, 0.40)}
+
+#: name: (start drive file, planner options, [controller] settings of the start file, filter fitted)
+STRUCTURES = {
+    # the machine data of the KR 210 R2700 extra (KSS 8.3): 228 ms filter, its axis speeds and curves
+    "extra-delay": ("kr210-extra.toml", {}, {}, True),
+    "extra-none": ("kr210-extra.toml", {"blend_rule": "none"}, {}, True),
+    "extra-kinematic": ("kr210-extra.toml", {"blend_rule": "kinematic", "blend_acceleration_limit": False}, {}, True),
+    # the controller plans with its default load ($DEF_L_*: 210 kg, 105 kg m^2): no load data entered
+    "extra-delay-defload": ("kr210-extra.toml", {}, {"planning_load": "default"}, True),
+    "extra-none-defload": ("kr210-extra.toml", {"blend_rule": "none"}, {"planning_load": "default"}, True),
+    # the filter held at the machine data's 228 ms
+    "extra-none-228": ("kr210-extra.toml", {"blend_rule": "none"}, {}, False),
+    # the KR 210 R2700 prime (KSS 8.6): 204 ms filter, slower wrist
+    "prime-delay": ("kr210-prime.toml", {}, {}, True),
+    "prime-none": ("kr210-prime.toml", {"blend_rule": "none"}, {}, True),
+}
+
+
+def start_doc(file: str, controller: dict) -> tuple[dict, Path]:
+    """The start drive file with the calibration's 200 kg test load and the structure's [controller]."""
+    path = DATA_DIR / file
+    doc = tomllib.loads(path.read_text())
+    doc["payload"] = dict(PAYLOAD)
+    doc.setdefault("controller", {}).update(controller)
+    return doc, path
+
+
+def steps_of(name: str, max_nfev: int) -> list[CalibrationOptions]:
+    """The two steps of a structure."""
+    _file, planner, controller, fit_filter = STRUCTURES[name]
+    plans_with_payload = controller.get("planning_load", "payload") == "payload"
+    step1 = PLANNER + (["ptp_filter"] if fit_filter else []) + (PAYLOAD_PARAMETERS if plans_with_payload else [])
+    step2 = ENERGY + ([] if plans_with_payload else PAYLOAD_PARAMETERS)
+    common = {"bounds": BOUNDS, "planner": planner, "cv": "group", "max_nfev": max_nfev}
+    return [CalibrationOptions(parameters=step1, residuals="time", **common),
+            CalibrationOptions(parameters=step2, residuals="energy", peak_power_limit_W=22000.0, **common)]
+
+
+def run(name: str, out: Path, max_nfev: int, measurements: Path) -> dict:
+    file, planner, controller, _ = STRUCTURES[name]
+    doc, path = start_doc(file, controller)
+    robot = robot_from_dict(doc, path)
+    rows = read_measurements(measurements, robot, group_column="group")
+    with measurements.open() as f:
+        kinds = {str(measurements.parent / r["program"]): r["kind"] for r in csv.DictReader(f)}
+    steps = steps_of(name, max_nfev)
+    t0 = time.time()
+    res = calibrate_in_steps(rows, robot, steps, robot_doc=doc,
+                             progress=lambda m: print(f"[{name}] {m}", file=sys.stderr, flush=True))
+    fit = [r.as_dict() for r in res.fit]
+    cv = [r.as_dict() for r in res.cv]
+    result = {"structure": name, "start": file, "planner": planner, "controller": controller,
+              "measurements": str(measurements.relative_to(ROOT)) if measurements.is_relative_to(ROOT)
+              else str(measurements), "payload_start": PAYLOAD, "steps": [list(s.parameters) for s in steps],
+              "success": res.success, "message": res.message, "cost": res.cost, "wall_time_s": time.time() - t0,
+              "parameters": [p.__dict__ for p in res.parameters], "not_identified": res.not_identified,
+              "fit": fit, "cv": cv, "fit_summary": summary(fit, kinds), "cv_summary": summary(cv, kinds),
+              "step1_fit": [r.as_dict() for r in res.step_fits[0]]}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.json").write_text(json.dumps(result, indent=1))
+    write_robot_file(path, res, out / f"{name}.toml", measurements, steps[-1])
+    return result
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", default=",".join(STRUCTURES))
+    ap.add_argument("--out", type=Path, default=HERE / "logs-planner")
+    ap.add_argument("--max-nfev", type=int, default=25)
+    ap.add_argument("--measurements", type=Path, default=MEASUREMENTS)
+    ap.add_argument("--markdown", action="store_true", help="print the tables of the JSON files in --out")
+    ap.add_argument("--parameters", metavar="NAME", help="print the parameter table of one structure's JSON")
+    a = ap.parse_args()
+    if a.parameters:
+        sys.stdout.write(parameter_table(json.loads((a.out / f"{a.parameters}.json").read_text())))
+        return
+    if a.markdown:
+        rs = [json.loads((a.out / f"{n}.json").read_text()) for n in STRUCTURES if (a.out / f"{n}.json").exists()]
+        sys.stdout.write(markdown(rs))
+        return
+    for name in a.only.split(","):
+        r = run(name, a.out, a.max_nfev, a.measurements.resolve())
+        print(json.dumps({"structure": name, "fit": r["fit_summary"], "cv": r["cv_summary"],
+                          "wall_time_s": r["wall_time_s"]}), flush=True)
+
+
+if __name__ == "__main__":
+    main()
