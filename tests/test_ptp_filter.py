@@ -13,46 +13,52 @@ from viaopt.errors import PlanningError
 from viaopt.planning.profiles import filtered_trapezoid
 
 
-def _trapezoid(t, d, V, A):
-    """Position, velocity, acceleration of the rest-to-rest trapezoid over d with limits V, A, in closed
-    form, 0 before 0 and d after its end; and its duration."""
-    if d * A >= V * V:
-        Ta, Tc = V / A, d / V - V / A
+def _trapezoid(t, d, V, A, D=None):
+    """Position, velocity of the rest-to-rest trapezoid over d with limits V, A (deceleration D, default
+    A), in closed form, 0 before 0 and d after its end; and its duration."""
+    D = A if D is None else D
+    if d >= 0.5 * V * V * (1 / A + 1 / D):
+        vt = V
+        Tc = (d - 0.5 * V * V * (1 / A + 1 / D)) / V
     else:
-        Ta, Tc = math.sqrt(d / A), 0.0
-    T = 2 * Ta + Tc
-    vt = A * Ta
+        vt = math.sqrt(2 * d * A * D / (A + D))
+        Tc = 0.0
+    Ta, Td = vt / A, vt / D
+    T = Ta + Tc + Td
     t = np.clip(np.asarray(t, float), 0.0, T)
     p = np.where(t < Ta, 0.5 * A * t * t, np.where(t < Ta + Tc, 0.5 * A * Ta * Ta + vt * (t - Ta),
-                                                   d - 0.5 * A * (T - t) ** 2))
-    v = np.where(t < Ta, A * t, np.where(t < Ta + Tc, vt, A * (T - t)))
+                                                   d - 0.5 * D * (T - t) ** 2))
+    v = np.where(t < Ta, A * t, np.where(t < Ta + Tc, vt, D * (T - t)))
     v = np.where((t <= 0) | (t >= T), 0.0, v)
     return p, v, T
 
 
 # (distance, V, A, filter): long cruise and ramps; ramps shorter than the filter; a cruise shorter than
 # the filter (two ramps overlap: jerk 2A/T_f); a triangle; the paper-like A2 line (s-units)
-REGIMES = [(1.0, 0.5, 1.0, 0.228), (1.0, 0.5, 3.0, 0.228), (1.0, 2.0, 5.0, 0.228), (0.1, 0.5, 1.0, 0.228),
-           (1.0, 1.0, 1.0, 0.5), (1.0, 0.75, 1.1, 0.204)]
+REGIMES = [(1.0, 0.5, 1.0, 0.228, None), (1.0, 0.5, 3.0, 0.228, None), (1.0, 2.0, 5.0, 0.228, None),
+           (0.1, 0.5, 1.0, 0.228, None), (1.0, 1.0, 1.0, 0.5, None), (1.0, 0.75, 1.1, 0.204, None),
+           # a deceleration of its own: cruising, triangular, ramps shorter than the filter on one side
+           (1.0, 0.5, 1.0, 0.228, 0.4), (0.1, 0.5, 1.0, 0.228, 3.0), (1.0, 2.0, 5.0, 0.228, 12.0)]
 
 
-@pytest.mark.parametrize("d,V,A,Tf", REGIMES)
-def test_closed_form_filtered_trapezoid_is_the_moving_average(d, V, A, Tf):
+@pytest.mark.parametrize("d,V,A,Tf,D", REGIMES)
+def test_closed_form_filtered_trapezoid_is_the_moving_average(d, V, A, Tf, D):
     """Velocity and acceleration of a moving average of length T_f are differences of the unfiltered
     position and velocity over T_f (exact); the position is the average of the unfiltered position over
     the window (quadrature, 4001 points)."""
-    prof = filtered_trapezoid(d, V, A, Tf)
-    _, _, T = _trapezoid(0.0, d, V, A)
+    prof = filtered_trapezoid(d, V, A, Tf, deceleration=D)
+    _, _, T = _trapezoid(0.0, d, V, A, D)
     assert prof.duration == pytest.approx(T + Tf, rel=1e-13)
     t = np.linspace(-0.1, T + Tf + 0.1, 1501)
     p, v, a, _ = prof.at(t)
-    p1, v1, _ = _trapezoid(t, d, V, A)
-    p0, v0, _ = _trapezoid(t - Tf, d, V, A)
+    p1, v1, _ = _trapezoid(t, d, V, A, D)
+    p0, v0, _ = _trapezoid(t - Tf, d, V, A, D)
     inside = (t > 0) & (t < T + Tf)
     np.testing.assert_allclose(v[inside], ((p1 - p0) / Tf)[inside], atol=1e-12)
     np.testing.assert_allclose(a[inside], ((v1 - v0) / Tf)[inside], atol=1e-9)
+    assert v.max() <= prof.v_peak + 1e-12 <= v.max() + 1e-5 * V + 1e-12  # the samples' max is just below it
     tau = np.linspace(0.0, 1.0, 4001)
-    avg = np.array([np.trapezoid(_trapezoid(ti - Tf * tau, d, V, A)[0], tau) for ti in t[::15]])
+    avg = np.array([np.trapezoid(_trapezoid(ti - Tf * tau, d, V, A, D)[0], tau) for ti in t[::15]])
     np.testing.assert_allclose(p[::15], avg, atol=1e-8 * d)
 
 
@@ -199,3 +205,32 @@ def test_closed_form_approximation_share(cptp, dq_deg, next_deg, apo_deg, share)
     apo = None if apo_deg is None else np.radians(apo_deg)
     got = approximation_share(np.radians(dq_deg), np.radians(next_deg), cptp, apo)
     assert got == pytest.approx(share, rel=1e-12)
+
+
+def test_property_phases_adaptation_scales_each_part_to_the_target():
+    """T3's initial motion on the KR 210-like robot with a 228 ms filter, policy ``phases``: the
+    acceleration and the deceleration are scaled each on its own, at least as fast as one scale for the
+    segment, the binding part sits at the target, and RNEA on the planned trajectory at 4001 times stays
+    within it (plus the sampling's share)."""
+    from viaopt.planning import motion, plan
+    from viaopt.planning.controller import ControllerPlanner
+    from viaopt.robot import dynamics as dyn
+    from viaopt.robot import load_robot
+
+    robot = load_robot("kr210")
+    q_a, q_b = np.radians([-55.0, -5.0, 10.0, 100.0, 10.0, -40.0]), np.radians([15.0, -105.0, -60.0, -180.0, 100.0,
+                                                                                 50.0])
+    seg = plan(robot, q_a, [motion(q_b)], ptp_filter_s=0.228)
+    res = plan(robot, q_a, [motion(q_b)], ptp_filter_s=0.228, policy="phases")
+    m = res.motions[0]
+    assert m.adaptation == "phase-scales" and res.duration < seg.duration
+    assert m.max_torque_ratio == pytest.approx(0.995, abs=1e-9)
+    prof = res.extra["segments"][0].profile
+    Ta, Tc, A, Td, D = prof.setpoint
+    assert D != A  # the two parts scaled differently
+    t = np.linspace(0, res.duration, 4001)
+    q, qd, qdd, _ = res.trajectory.at_full(t)
+    st = dyn.motor_state(robot, q, qd, qdd)
+    assert dyn.torque_ratio(robot, st.tau, st.gear, qd).max() <= 0.995 + 2e-3
+    with pytest.raises(PlanningError, match="filter"):
+        ControllerPlanner(policy="phases").plan(robot, q_a, [motion(q_b)])

@@ -44,10 +44,13 @@ class BlendRule(StrEnum):
 
 
 class Adaptation(StrEnum):
-    """The controller's dynamic acceleration adaptation: per segment against the torque limits, or none
-    (machine data only, ``--planner kinematic``)."""
+    """The controller's dynamic acceleration adaptation: per segment against the torque limits (one
+    acceleration scale or time stretch), per phase (``phases``: the acceleration and the deceleration
+    of a segment each scaled on its own, the faster of that and the segment-wise adaptation; with a PTP
+    setpoint filter), or none (machine data only, ``--planner kinematic``)."""
 
     SEGMENT = "segment"
+    PHASES = "phases"
     NONE = "none"
 
 

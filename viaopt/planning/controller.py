@@ -83,7 +83,11 @@ class ControllerOptions:
     ----------
     policy : Adaptation (or its text)
         ``segment`` (default): one acceleration or time scale per motion segment, set by the
-        segment's worst torque point.  ``none``: kinematic limits only, no torque adaptation.
+        segment's worst torque point.  ``phases`` (with a PTP setpoint filter): besides, the setpoint's
+        acceleration and deceleration each scaled on its own to its part's worst torque point
+        (:func:`_phase_scales`), the faster of the two taken: a step towards the controller's
+        time-optimal "higher motion profile" (``$OPT_MOVE``).  ``none``: kinematic limits only, no
+        torque adaptation.
     sync : Sync (or its text) or None
         ``phase``: all axes follow one profile, a straight line in joint space.
         ``time``: every axis keeps its own acceleration and jerk, the others are slowed in velocity to
@@ -291,6 +295,16 @@ class ControllerPlanner:
                                        lambda kappa: fast.acc(kappa)[0] - target,
                                        lambda lam: fast.time(lam)[0] - target, ax1, *roots)
         ratio, axis = fast.acc(kappa) if how == "acceleration-scale" else fast.time(lam)
+        if self.options.policy is Adaptation.PHASES:
+            if flt <= 0.0:
+                raise PlanningError("the adaptation policy \"phases\" is modelled with a PTP setpoint filter only "
+                                    "([controller] ptp_filter_ms or ControllerOptions.ptp_filter_s)")
+            split = _phase_scales(fast, target)
+            if split is not None and split[0].duration < prof.duration:
+                prof, k_acc, k_dec = split
+                (r_a, ax_a), (r_d, ax_d) = fast.split(k_acc, k_dec)
+                ratio, axis = (r_a, ax_a) if r_a >= r_d else (r_d, ax_d)
+                how, kappa, lam = "phase-scales", min(k_acc, k_dec), 1.0
         return _SegPlan(q_a, dq, prof, coeffs, leading + 1, "torque", how, axis + 1, kappa, lam, ratio)
 
     def filter_s(self, robot: Robot) -> float:
@@ -826,6 +840,27 @@ class _LineRatio:
             return filtered_trapezoid(1.0, self.V, self.A * kappa, self.filter_s)
         return double_s(1.0, self.V, self.A * kappa, self.J)
 
+    def split(self, k_acc: float, k_dec: float) -> tuple[tuple[float, int], tuple[float, int]]:
+        """(worst ratio, axis) of the acceleration part and of the deceleration part of the filtered
+        profile whose setpoint accelerates at A·k_acc and decelerates at A·k_dec (memoized): the samples
+        up to and after the middle of the setpoint's cruise shifted by half the filter (where the
+        filtered acceleration is zero when the cruise outlasts the filter)."""
+        memo = self.__dict__.setdefault("memo_split", {})
+        out = memo.get((k_acc, k_dec))
+        if out is None:
+            prof = self.profile_phases(k_acc, k_dec)
+            t = _phase_locked_times(prof, *self.m)
+            Ta, Tc, _, _, _ = prof.setpoint
+            first = t <= Ta + 0.5 * (Tc + prof.filter_s)
+            s, sd, sdd, _ = prof.at(t)
+            out = memo[(k_acc, k_dec)] = (_native.line_ratio_at(self, s[first], sd[first], sdd[first]),
+                                          _native.line_ratio_at(self, s[~first], sd[~first], sdd[~first]))
+        return out
+
+    def profile_phases(self, k_acc: float, k_dec: float) -> Profile:
+        """The filtered profile with the setpoint's acceleration × k_acc and deceleration × k_dec."""
+        return filtered_trapezoid(1.0, self.V, self.A * k_acc, self.filter_s, deceleration=self.A * k_dec)
+
     def _filtered_worst(self, prof: Profile) -> tuple[float, int]:
         """(worst ratio, axis) of a filtered profile over its phase-locked samples (end included)."""
         s, sd, sdd, _ = prof.at(_phase_locked_times(prof, *self.m))
@@ -962,6 +997,37 @@ def _adapt(base, with_acc_scale, acc_violation, time_violation, axis: int, acc_r
     if not candidates:
         raise PlanningError(f"axis A{axis + 1}: no admissible profile within the torque limits")
     return min(candidates, key=lambda c: c[1].duration)
+
+
+def _phase_scales(fast: "_LineRatio", target: float, passes: int = 8):
+    """The ``phases`` adaptation of a filtered segment: the largest acceleration scale k_acc ≤ 1 and
+    deceleration scale k_dec ≤ 1 whose parts (:meth:`_LineRatio.split`) each stay at the target,
+    found by alternating continuous roots (the parts couple only through a triangular setpoint's peak
+    velocity and the filter's overlap), until neither moves by more than 1e-12.  Returns
+    ``(profile, k_acc, k_dec)``, or None where a part breaks the target even at a scale of 1e-4 or the
+    alternation does not settle with both parts within it."""
+    k = [1.0, 1.0]
+    lo = 1e-4
+    for _ in range(passes):
+        moved = 0.0
+        for side in (0, 1):
+            def excess(x, side=side):
+                scales = (x, k[1]) if side == 0 else (k[0], x)
+                return fast.split(*scales)[side][0] - target
+            if excess(1.0) <= 0.0:
+                new = 1.0
+            elif excess(lo) > 0.0:
+                return None
+            else:
+                new = _brent(excess, lo, 1.0, *_ROOT_TOLERANCES)
+            moved = max(moved, abs(new - k[side]))
+            k[side] = new
+        if moved <= 1e-12:
+            break
+    (r_a, _), (r_d, _) = fast.split(*k)
+    if max(r_a, r_d) > target + 1e-9:
+        return None
+    return fast.profile_phases(*k), k[0], k[1]
 
 
 def _union_times(prof, m: int) -> np.ndarray:

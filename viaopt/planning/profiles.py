@@ -173,48 +173,57 @@ class Profile:
 
 @dataclass(frozen=True)
 class FilteredProfile(Profile):
-    """A trapezoidal velocity profile (the planner's setpoint: acceleration ±A or 0, cruise at V)
-    passed through the controller's PTP setpoint filter, a moving average of length ``filter_s``.
+    """A trapezoidal velocity profile (the planner's setpoint: acceleration A, cruise at V, deceleration
+    D) passed through the controller's PTP setpoint filter, a moving average of length ``filter_s``.
 
     The moving average of a piecewise-constant acceleration is piecewise linear: each acceleration step
     ΔA at time tᵢ becomes a ramp of jerk ΔA / T_f over [tᵢ, tᵢ + T_f].  So the filtered motion is exactly
     a profile of seven constant-jerk phases between the eight times {tᵢ, tᵢ + T_f} (the four steps of the
-    trapezoid at 0, T_a, T_a + T_c and 2 T_a + T_c), with jerk the sum of the ramps active in the phase
-    (2 ΔA/T_f where two ramps overlap: a short cruise).  It lasts ``T_f`` longer than the setpoint,
-    reaches no higher velocity or acceleration, and its jerk is at most 2 A / T_f.
+    trapezoid at 0, T_a, T_a + T_c and T_a + T_c + T_d), with jerk the sum of the ramps active in the
+    phase (both where two ramps overlap: a short cruise).  It lasts ``T_f`` longer than the setpoint,
+    reaches no higher velocity, acceleration or deceleration, and its jerk is at most (A + D) / T_f.
 
     Attributes
     ----------
     filter_s : float
         Filter length T_f [s] (KR C4 ``$DEF_FLT_PTP``, read as milliseconds).
     setpoint : tuple of float
-        ``(T_a, T_c, A)``: the trapezoid's acceleration and cruise durations [s] and its acceleration.
+        ``(T_a, T_c, A, T_d, D)``: the trapezoid's acceleration, cruise and deceleration durations [s],
+        its acceleration and its deceleration (magnitudes).
     """
 
     filter_s: float = 0.0
-    setpoint: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    setpoint: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
 
     def scaled_in_time(self, lam: float) -> "FilteredProfile":
-        """The setpoint stretched in time by ``lam`` (V/λ, A/λ²), filtered by the same filter (so the
+        """The setpoint stretched in time by ``lam`` (V/λ, A/λ², D/λ²), filtered by the same filter (so the
         motion is not a plain stretch of this one: the filter's length stays)."""
         V, A, _ = self.limits
-        return filtered_trapezoid(self.distance, V / lam, A / lam**2, self.filter_s)
+        D = self.setpoint[4]
+        return filtered_trapezoid(self.distance, V / lam, A / lam**2, self.filter_s, deceleration=D / lam**2)
+
+    @property
+    def setpoint_duration(self) -> float:
+        """The setpoint's duration ``T_a + T_c + T_d`` [s] (the motion's less the filter's length)."""
+        Ta, Tc, _, Td, _ = self.setpoint
+        return Ta + Tc + Td
 
     def setpoint_time_at_position(self, p: float) -> float:
         """When the setpoint trapezoid (before the filter) reaches position p ∈ [0, distance] [s]
         (closed form)."""
-        Ta, Tc, A = self.setpoint
+        Ta, Tc, A, Td, D = self.setpoint
         if p <= 0.0:
             return 0.0
         d = self.distance
+        T = Ta + Tc + Td
         if p >= d:
-            return 2.0 * Ta + Tc
-        ramp = 0.5 * A * Ta * Ta  # distance of one ramp
-        if p <= ramp:
+            return T
+        up, down = 0.5 * A * Ta * Ta, 0.5 * D * Td * Td  # distances of the two ramps
+        if p <= up:
             return math.sqrt(2.0 * p / A)
-        if p <= d - ramp:
-            return Ta + (p - ramp) / (A * Ta)
-        return 2.0 * Ta + Tc - math.sqrt(2.0 * max(d - p, 0.0) / A)
+        if p <= d - down:
+            return Ta + (p - up) / (A * Ta)
+        return T - math.sqrt(2.0 * max(d - p, 0.0) / D)
 
     def shaped_by(self) -> str:
         """``"velocity"`` where the setpoint cruises, else ``"acceleration"`` (the jerk is the filter's)."""
@@ -225,14 +234,16 @@ class FilteredProfile(Profile):
 MAX_FILTER_S = 10.0
 
 
-def filtered_trapezoid(distance: float, V: float, A: float, filter_s: float,
-                       axis: str | None = None) -> FilteredProfile:
-    """The time-optimal trapezoidal setpoint over ``distance`` with limits V, A (> 0), through a moving
-    average of length ``filter_s`` [s] (> 0): see :class:`FilteredProfile`.
+def filtered_trapezoid(distance: float, V: float, A: float, filter_s: float, axis: str | None = None,
+                       deceleration: float | None = None) -> FilteredProfile:
+    """The time-optimal trapezoidal setpoint over ``distance`` with limits V, A (and a deceleration D,
+    default A; all > 0), through a moving average of length ``filter_s`` [s] (> 0): see
+    :class:`FilteredProfile`.
 
-    The setpoint: ``T_a = V/A`` and cruise ``T_c = distance/V − V/A`` where the distance allows V
-    (``distance ≥ V²/A``), else the triangle ``T_a = sqrt(distance/A)``, ``T_c = 0``.  The filtered
-    profile lasts ``2 T_a + T_c + filter_s``, continuous in every argument.
+    The setpoint: ``T_a = V/A``, ``T_d = V/D`` and cruise ``T_c = (distance − V²/2A − V²/2D)/V`` where the
+    distance allows V, else the triangle with peak ``v = sqrt(2 distance A D / (A + D))``, ``T_a = v/A``,
+    ``T_d = v/D``, ``T_c = 0``.  The filtered profile lasts ``T_a + T_c + T_d + filter_s``, continuous in
+    every argument.
 
     Raises
     ------
@@ -240,27 +251,30 @@ def filtered_trapezoid(distance: float, V: float, A: float, filter_s: float,
         A distance or limit outside :data:`LIMIT_RANGE`, a filter length outside (0, MAX_FILTER_S], or a
         profile longer than :data:`MAX_PROFILE_S`; the message names ``axis`` when given.
     """
+    D = A if deceleration is None else deceleration
     lo, hi = LIMIT_RANGE
-    if not (lo <= distance <= hi and lo <= V <= hi and lo <= A <= hi):
-        raise _limit_error(distance, V, A, 1.0, axis)
+    if not (lo <= distance <= hi and lo <= V <= hi and lo <= A <= hi and lo <= D <= hi):
+        raise _limit_error(distance, V, min(A, D), 1.0, axis)
     if not 0.0 < filter_s <= MAX_FILTER_S:
         where = f"axis {axis}: " if axis else ""
         raise ProfileLimitError(f"{where}PTP filter length {filter_s!r} s: must be in (0, {MAX_FILTER_S:g}] s")
-    if distance * A >= V * V:
-        Ta = V / A
-        Tc = distance / V - Ta
+    ramps = 0.5 * V * V * (1.0 / A + 1.0 / D)  # distance of both ramps at V
+    if distance >= ramps:
+        Ta, Td = V / A, V / D
+        Tc = (distance - ramps) / V
     else:
-        Ta = math.sqrt(distance / A)
-        Tc = 0.0
+        v = math.sqrt(2.0 * distance * A * D / (A + D))
+        Ta, Td, Tc = v / A, v / D, 0.0
     Tc = max(Tc, 0.0)
-    if not 2.0 * Ta + Tc + filter_s <= MAX_PROFILE_S:
+    T = Ta + Tc + Td
+    if not T + filter_s <= MAX_PROFILE_S:
         where = f"axis {axis}: " if axis else ""
         raise ProfileLimitError(
             f"{where}a profile over {distance:g} with limits V = {V:g}, A = {A:g} would last "
-            f"{2.0 * Ta + Tc + filter_s:.4g} s, more than {MAX_PROFILE_S:g} s: check the robot's "
+            f"{T + filter_s:.4g} s, more than {MAX_PROFILE_S:g} s: check the robot's "
             "velocity and acceleration limits and $VEL_AXIS/$ACC_AXIS")
-    steps = (0.0, Ta, Ta + Tc, 2.0 * Ta + Tc)
-    jumps = (A / filter_s, -A / filter_s, -A / filter_s, A / filter_s)  # each step's ramp jerk
+    steps = (0.0, Ta, Ta + Tc, T)
+    jumps = (A / filter_s, -A / filter_s, -D / filter_s, D / filter_s)  # each step's ramp jerk
     bounds = sorted(steps + tuple(t + filter_s for t in steps))
     durations = np.diff(bounds)
     np.maximum(durations, 0.0, out=durations)
@@ -272,10 +286,12 @@ def filtered_trapezoid(distance: float, V: float, A: float, filter_s: float,
     # the ramps give the same acceleration on either side of a tie in the bounds: its phase has no length
     prof = FilteredProfile(distance=float(distance), durations=durations, jerk=float(np.abs(jerks).max()),
                            v_peak=0.0, a_peak=0.0, limits=(float(V), float(A), float(A / filter_s)), jerks=jerks,
-                           filter_s=float(filter_s), setpoint=(float(Ta), float(Tc), float(A)))
-    _, _, _, _, a0 = prof._state()
-    _, v_mid, _, _ = prof.at(0.5 * prof.duration)  # symmetric and unimodal: the peak in the middle
-    object.__setattr__(prof, "v_peak", float(v_mid))
+                           filter_s=float(filter_s), setpoint=(float(Ta), float(Tc), float(A), float(Td), float(D)))
+    tb, _, _, v0, a0 = prof._state()
+    # the peak velocity where the filtered acceleration crosses zero (piecewise linear: inside one phase)
+    k = int(np.flatnonzero(np.r_[a0[1:], 0.0] <= 0.0)[0])
+    tz = tb[k] + (a0[k] / -jerks[k] if jerks[k] < 0.0 and a0[k] > 0.0 else 0.0)
+    object.__setattr__(prof, "v_peak", float(prof.at(min(tz, prof.duration))[1]))
     object.__setattr__(prof, "a_peak", float(np.abs(a0).max()))  # piecewise linear: peaks at phase starts
     return prof
 
