@@ -107,3 +107,23 @@ def test_comparison_planner_plans_with_the_planning_load():
     assert planned.duration == carried.duration
     assert [m.t_start for m in planned.motions] == [m.t_start for m in carried.motions]
     assert abs(planned.duration - plan(base, q_a, motions).duration) > 1e-3
+
+
+def test_comparison_planner_without_friction_in_its_model():
+    """``planning_friction`` False: the controller's model checks its torque limits without friction, so
+    the plans are those of the same robot with zero friction (bit for bit), and differ from the plans
+    with friction; the robot's own friction (its energy) is unchanged."""
+    from viaopt.robot.model import FrictionSet
+
+    base = load_robot("kr210")
+    robot = dataclasses.replace(base, planning_friction=False)
+    frictionless = dataclasses.replace(base, axes=tuple(
+        dataclasses.replace(a, friction=(FrictionSet(a.friction[0].temperature_C, 0.0, 0.0),)) for a in base.axes))
+    q_a, q_b = np.radians([0, -5, 0, 0, 0, 0.0]), np.radians([0, -140, 0, 0, 0, 0.0])
+    via = np.radians([-0.3, -69.9, -42.7, 0.4, -105.8, 0])
+    motions = [motion(via, approximate=True), motion(q_b)]
+    got = plan(robot, q_a, motions)
+    assert got.duration == plan(frictionless, q_a, motions).duration
+    assert abs(got.duration - plan(base, q_a, motions).duration) > 1e-4
+    np.testing.assert_array_equal(robot.friction()[0], base.friction()[0])
+    assert robot.planning_robot().friction()[0].max() == 0.0

@@ -297,31 +297,45 @@ class Robot:
     ptp_filter_s: float = 0.0  # PTP setpoint filter length [s]; 0 = no filter
     apo_dis_ptp_rad: tuple[float, ...] | None = None  # $APO_DIS_PTP per axis [rad]; None = no such rule
     planning_payload: Payload | None = None  # the load the controller plans with; None = the payload
+    planning_friction: bool = True  # the controller's dynamic model holds the friction ([controller])
 
     def planning_robot(self) -> "Robot":
         """The robot as the controller's dynamic model sees it: the same axes, drives, energy model and
         counterbalance, its Pinocchio model carrying :attr:`planning_payload` instead of :attr:`payload`.
 
         A KR C4 plans with the load data entered for the tool, or with ``$DEF_L_M/_CM/_J`` when none is
-        entered; the energy is that of the load really carried (this robot's).  ``self`` when
-        :attr:`planning_payload` is None; otherwise a Robot built once and kept, whose ``payload`` is the
-        planning load (what its model carries) and whose ``planning_payload`` is None.
+        entered; the energy is that of the load really carried (this robot's).  Where the controller's
+        model holds no friction (:attr:`planning_friction` False, ``[controller] planning_friction =
+        false``) the planning robot's friction is zero: its torque limits are checked on the rigid body,
+        rotor inertias and counterbalance alone.  ``self`` when :attr:`planning_payload` is None and the
+        model holds the friction; otherwise a Robot built once and kept, whose ``payload`` is the
+        planning load (what its model carries), ``planning_payload`` None and friction the model's.
 
         Returns
         -------
         Robot
             The robot to plan (time, limits) with; evaluate energies on ``self``.
         """
-        if self.planning_payload is None:
+        if self.planning_payload is None and self.planning_friction:
             return self
         return self._planning_robot
 
     @cached_property
     def _planning_robot(self) -> "Robot":
-        model = self.model.copy()
-        _merge_payload(model, self.tcp_frame, self.payload, sign=-1.0)
-        _merge_payload(model, self.tcp_frame, self.planning_payload)
-        return dataclasses.replace(self, model=model, payload=self.planning_payload, planning_payload=None)
+        """The planning robot (see :meth:`planning_robot`): the planning load in the model, and the friction
+        zero where the controller's model has none (``planning_friction`` False)."""
+        model, payload = self.model, self.payload
+        if self.planning_payload is not None:
+            model = self.model.copy()
+            _merge_payload(model, self.tcp_frame, self.payload, sign=-1.0)
+            _merge_payload(model, self.tcp_frame, self.planning_payload)
+            payload = self.planning_payload
+        axes = self.axes
+        if not self.planning_friction:
+            axes = tuple(dataclasses.replace(a, friction=tuple(dataclasses.replace(f, coulomb_Nm=0.0, viscous_Nms=0.0)
+                                                               for f in a.friction)) for a in self.axes)
+        return dataclasses.replace(self, model=model, payload=payload, axes=axes, planning_payload=None,
+                                   planning_friction=True)
 
     @property
     def data(self):
@@ -456,6 +470,7 @@ class Robot:
             "planning_load": None if self.planning_payload is None else {
                 "mass_kg": self.planning_payload.mass_kg, "com_m": list(self.planning_payload.com_m)},
             "torque_speed_curves": any(a.torque_speed_curve for a in self.axes),
+            "planning_friction": self.planning_friction,
             "description": self.description,
             "energy": {
                 "P_l_grid_W": self.energy.P_l_grid_W,
@@ -792,7 +807,7 @@ _SCHEMA: dict[str, frozenset[str]] = {
     "counterbalance": frozenset({"axis", "pivot_m", "attach_radius_m", "attach_angle_deg", "s0_m", "F0_N",
                                  "k_N_per_m"}),
     "controller": frozenset({"sync", "blend_rule", "blend_acceleration_limit", "ptp_filter_ms", "apo_dis_ptp_deg",
-                             "planning_load"}),
+                             "planning_load", "planning_friction"}),
     "planning_load": frozenset({"mass_kg", "com_m", "inertia_kgm2", "frame"}),
     # KR C4 machine data, raw: the KRL variable without its "$", its unit (where the file states one)
     # appended; docs/robot-file.md maps every key to its variable
@@ -991,7 +1006,8 @@ def robot_from_dict(doc: dict, path: Path, *, payload_kg: float | None = None, t
                  source=str(path), provenance=doc.get("provenance", {}), sync=ctl.sync,
                  blend_rule=ctl.blend_rule, blend_acceleration_limit=ctl.blend_acceleration_limit,
                  description=rr.str("description", ""), ptp_filter_s=ctl.ptp_filter_s,
-                 apo_dis_ptp_rad=ctl.apo_dis_ptp_rad, planning_payload=ctl.planning_payload)
+                 apo_dis_ptp_rad=ctl.apo_dis_ptp_rad, planning_payload=ctl.planning_payload,
+                 planning_friction=ctl.planning_friction)
 
 
 def _read_axes(root: _Reader, doc: dict, model, urdf: Path, md: "_MachineData") -> list[Axis]:
@@ -1312,6 +1328,7 @@ class _Controller:
     ptp_filter_s: float = 0.0
     apo_dis_ptp_rad: tuple[float, ...] | None = None
     planning_payload: Payload | None = None
+    planning_friction: bool = True
 
 
 def _read_controller(root: _Reader, md: _MachineData, model, tcp: str) -> _Controller:
@@ -1322,7 +1339,8 @@ def _read_controller(root: _Reader, md: _MachineData, model, tcp: str) -> _Contr
     if ctl is not None:
         out.update(sync=_mode(ctl, "sync", Sync, Sync.PHASE),
                    blend_rule=_mode(ctl, "blend_rule", BlendRule, BlendRule.DELAY),
-                   blend_acceleration_limit=_bool(ctl, "blend_acceleration_limit", True))
+                   blend_acceleration_limit=_bool(ctl, "blend_acceleration_limit", True),
+                   planning_friction=_bool(ctl, "planning_friction", True))
         for key, md_key, given in (("ptp_filter_ms", "DEF_FLT_PTP", md.ptp_filter_s),
                                    ("apo_dis_ptp_deg", "APO_DIS_PTP_deg", md.apo_dis_ptp_rad)):
             if ctl.has(key) and given is not None:
