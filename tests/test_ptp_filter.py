@@ -182,12 +182,30 @@ def test_property_filtered_adaptation_holds_the_torque_target():
     assert plain.duration < res.duration < plain.duration + 0.228 + 0.05
 
 
-def test_closed_form_filter_with_time_synchronization_is_refused(pendulum):
-    """The filter is modelled with phase synchronization only: a clear error, not a silent plan."""
+def test_closed_form_time_synchronized_filtered_setpoints_end_together():
+    """Time synchronization with the filter: axis 1 leads (1 at V 0.5, A 1: 2.5 s setpoint); axis 2 (A 2)
+    cruises at the velocity whose trapezoid lasts 2.5 s, 2 / (2.5 + sqrt(2.5² − 2)) = 0.5505…; every axis
+    ends at 2.5 s + T_f, each its own filtered trapezoid."""
+    from viaopt.planning.profiles import time_synchronized
+
+    ts = time_synchronized(np.array([0.5, 3.0]), np.array([1.0, 2.0]), np.array([1.0, 1.0]), np.array([True, True]),
+                           0.228)
+    assert ts.lead == 0
+    v2 = 2.0 / (2.5 + math.sqrt(2.5**2 - 2.0))
+    assert ts.profiles[1].limits[0] == pytest.approx(v2, rel=1e-14)
+    for p in ts.profiles:
+        assert p.setpoint_duration == pytest.approx(2.5, rel=1e-12) and p.duration == pytest.approx(2.728, rel=1e-12)
+    p, v, _, _ = ts.at(np.array([2.728]))
+    np.testing.assert_allclose(p, [[1.0, 1.0]], atol=1e-12)
+    assert ts.setpoint_time_at_position(0.5) == pytest.approx(1.25, abs=1e-12)
+
+
+def test_closed_form_phases_with_time_synchronization_is_refused(pendulum):
+    """The ``phases`` adaptation is modelled with phase synchronization only: a clear error."""
     from viaopt.planning import motion, plan
 
-    with pytest.raises(PlanningError, match="phase"):
-        plan(pendulum, np.zeros(1), [motion(np.radians([20.0]))], sync="time", ptp_filter_s=0.2)
+    with pytest.raises(PlanningError, match="phase synchronization"):
+        plan(pendulum, np.zeros(1), [motion(np.radians([20.0]))], sync="time", ptp_filter_s=0.2, policy="phases")
 
 
 @pytest.mark.parametrize("cptp,dq_deg,next_deg,apo_deg,share", [

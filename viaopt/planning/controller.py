@@ -258,10 +258,10 @@ class ControllerPlanner:
         iv, ia, ij = int(rv.argmin()), int(ra.argmin()), int(rj.argmin())
         flt = self.filter_s(robot)
         if (self.options.sync or robot.sync) == Sync.TIME:
-            if flt > 0.0:
-                raise PlanningError(f"a PTP setpoint filter ({flt * 1000:g} ms) is modelled with phase "
-                                    "synchronization only: set [controller] sync = \"phase\" or no filter")
-            return self._plan_time_sync(robot, q_a, dq, rv, ra, rj, mov)
+            if flt > 0.0 and self.options.policy is Adaptation.PHASES:
+                raise PlanningError("the adaptation policy \"phases\" is modelled with phase synchronization "
+                                    "only: set [controller] sync = \"phase\" or the policy \"segment\"")
+            return self._plan_time_sync(robot, q_a, dq, rv, ra, rj, mov, flt)
         # an error names the axis whose limit is out of range (the leading axis where none is)
         named = next((k for x, k in ((V, iv), (A, ia), (J, ij)) if not LIMIT_RANGE[0] <= x <= LIMIT_RANGE[1]), iv)
         if flt > 0.0:
@@ -312,9 +312,10 @@ class ControllerPlanner:
         f = self.options.ptp_filter_s
         return float(robot.ptp_filter_s if f is None else f)
 
-    def _plan_time_sync(self, robot: Robot, q_a, dq, rv, ra, rj, mov) -> _SegPlan:
-        """plan_segment for ``sync = "time"``: the same adaptation policy on time-synchronized profiles."""
-        base = time_synchronized(rv, ra, rj, mov)
+    def _plan_time_sync(self, robot: Robot, q_a, dq, rv, ra, rj, mov, flt: float = 0.0) -> _SegPlan:
+        """plan_segment for ``sync = "time"``: the same adaptation policy on time-synchronized profiles
+        (each axis' setpoint filtered where ``flt`` > 0 [s])."""
+        base = time_synchronized(rv, ra, rj, mov, flt)
         lead = base.lead
         lp = base.profiles[lead]
         kin_limit = lp.shaped_by()
@@ -332,7 +333,7 @@ class ControllerPlanner:
             return memo[key]
 
         def acc(kappa):
-            return ratio_of(("k", kappa), lambda: time_synchronized(rv, ra * kappa, rj, mov))
+            return ratio_of(("k", kappa), lambda: time_synchronized(rv, ra * kappa, rj, mov, flt))
 
         memo[("k", 1.0)] = (base, (r1, ax1))
         how, prof, kappa, lam = _adapt(

@@ -487,8 +487,9 @@ class TimeSyncProfile:
         return self.profiles[self.lead].time_at_position(p)
 
     def setpoint_time_at_position(self, p: float) -> float:
-        """:meth:`time_at_position` (no filter between the setpoint and the motion)."""
-        return self.time_at_position(p)
+        """When the leading axis' setpoint reaches the share p of its travel [s]
+        (:meth:`Profile.setpoint_time_at_position`)."""
+        return self.profiles[self.lead].setpoint_time_at_position(p)
 
     def shaped_by(self) -> str:
         """The kinematic limit that shapes the leading axis' profile (:meth:`Profile.shaped_by`)."""
@@ -499,8 +500,13 @@ class TimeSyncProfile:
                                self.lead)
 
 
-def time_synchronized(V, A, J, moving) -> TimeSyncProfile:
-    """Time-synchronized profiles for per-axis normalized limits V, A, J (arrays, 1/s^k)."""
+def time_synchronized(V, A, J, moving, filter_s: float = 0.0) -> TimeSyncProfile:
+    """Time-synchronized profiles for per-axis normalized limits V, A, J (arrays, 1/s^k); with a PTP
+    setpoint filter (``filter_s`` > 0 [s]) each axis' setpoint is a trapezoid (J unused), the slower ones'
+    cruise velocity lowered in closed form (:func:`_trapezoid_velocity_for_duration`) so that every
+    setpoint lasts the leading one's, each filtered (:func:`filtered_trapezoid`)."""
+    if filter_s > 0.0:
+        return _time_synchronized_filtered(V, A, moving, filter_s)
     own = [double_s(1.0, V[i], A[i], J[i], f"A{i + 1}") if moving[i] else None for i in range(len(V))]
     T = max(p.duration for p in own if p is not None)
     lead = int(np.argmax([p.duration if p is not None else -1.0 for p in own]))
@@ -512,6 +518,29 @@ def time_synchronized(V, A, J, moving) -> TimeSyncProfile:
         vi = _velocity_for_duration(T, float(A[i]), float(J[i]), float(V[i]))
         out.append(double_s(1.0, vi, A[i], J[i], f"A{i + 1}"))
     return TimeSyncProfile(tuple(out), lead)
+
+
+def _time_synchronized_filtered(V, A, moving, filter_s: float) -> TimeSyncProfile:
+    """:func:`time_synchronized` with the setpoint filter."""
+    own = [filtered_trapezoid(1.0, V[i], A[i], filter_s, f"A{i + 1}") if moving[i] else None for i in range(len(V))]
+    lead = int(np.argmax([p.setpoint_duration if p is not None else -1.0 for p in own]))
+    T = own[lead].setpoint_duration
+    out = []
+    for i, p in enumerate(own):
+        if p is None or i == lead or p.setpoint_duration >= T * (1 - 1e-12):
+            out.append(p)
+            continue
+        v = _trapezoid_velocity_for_duration(T, float(A[i]))
+        out.append(filtered_trapezoid(1.0, min(v, float(V[i])), A[i], filter_s, f"A{i + 1}"))
+    return TimeSyncProfile(tuple(out), lead)
+
+
+def _trapezoid_velocity_for_duration(T: float, A: float) -> float:
+    """The cruise velocity at which the rest-to-rest trapezoid over 1 with acceleration A lasts T [s]
+    (T at least the triangle's 2/√A): the smaller root of ``v²/A − T v + 1 = 0`` (``T = 1/v + v/A``),
+    written without cancellation as ``2 / (T + sqrt(T² − 4/A))``."""
+    disc = max(T * T - 4.0 / A, 0.0)
+    return 2.0 / (T + math.sqrt(disc))
 
 
 def _velocity_for_duration(T: float, A: float, J: float, v_hi: float) -> float:
