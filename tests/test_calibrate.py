@@ -155,6 +155,32 @@ def test_cli_calibrate_json_reports_parameters_fit_cv_and_out(tmp_path, kr210):
     assert set(d["parameters"][0]) >= {"name", "value", "start", "lower", "upper", "at_bound"}
     assert len(d["fit"]) == 2 and len(d["cv"]) == 2 and d["out"] == str(out) and out.exists()
     assert abs(d["fit"][0]["energy_error_percent"]) < 1.0
+    # the start file beside the fit: P_l,DC 20 % low at the start, the energies below the measured ones
+    assert len(d["start"]) == 2 and all(row["energy_error_percent"] < -2.0 for row in d["start"])
+    assert d["rms"]["fit"] < d["rms"]["start"] and d["improved"] and d["written"] and "cv" in d["rms"]
+
+
+def test_cli_calibrate_does_not_write_a_fit_worse_than_its_start(tmp_path, kr210, monkeypatch):
+    """A fit worse overall than its start (here made so by a solver that returns a worse point) is not
+    written: exit 1, the verdict says so; --force writes it (exit 0)."""
+    import viaopt.calibrate.fit as fit
+
+    table = _synthesize(tmp_path, kr210, ["P_l_DC"], [0.0], ["T1_init.src"])  # the start fits exactly
+    real = fit._solve
+
+    def worse(problem, x0):
+        sol = real(problem, x0)
+        sol.x = np.full_like(sol.x, 0.5)  # P_l,DC × e^0.5: far from the data
+        return sol
+
+    monkeypatch.setattr(fit, "_solve", worse)
+    out = tmp_path / "fitted.toml"
+    args = ["calibrate", str(table), "--robot", "kr210", "--write", str(out), "--params", "P_l_DC", "--workers", "1"]
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 1 and not out.exists()
+    assert "the fit is worse than its start; nothing written" in r.output
+    r = CliRunner().invoke(app, args + ["--force"])
+    assert r.exit_code == 0 and out.exists() and "written anyway (--force)" in r.output
 
 
 def test_written_robot_file_carries_the_controller_structure_of_the_fit(tmp_path, kr210):

@@ -400,20 +400,27 @@ def calibrate(measurements: Path = typer.Argument(..., help="Table (CSV/TOML): p
               sync: Optional[str] = SyncOpt,
               blend_rule: Optional[str] = typer.Option(None, "--blend-rule", help="delay|replan|kinematic|none."),
               max_nfev: int = typer.Option(40, "--max-nfev", help="Iteration budget of each fit."),
-              workers: int = WorkersOpt, json_out: bool = JsonOpt):
-    """Fit a robot's drive data to measured programs [s, J] and write the calibrated drive file."""
+              workers: int = WorkersOpt, json_out: bool = JsonOpt,
+              force: bool = typer.Option(False, "--force", help="Write the fit even where it is worse than its start.")):
+    """Fit a robot's drive data to measured programs [s, J] and write the calibrated drive file.
+
+    Exit 0 when the fit is written, 1 when it is worse than its start overall and nothing was written
+    (--force writes it), 2 on bad input."""
     def body():
         from .app.calibrate import run_calibrate
 
         rb = _robot(robot, robot_file)
         with Progress("calibrating") as bar:
             d = run_calibrate(measurements, rb, write, cv=cv, params=params, sync=sync, blend_rule=blend_rule,
-                              max_nfev=max_nfev, workers=workers, progress=bar)
+                              max_nfev=max_nfev, workers=workers, progress=bar, force=force)
         if json_out:
-            return _emit(d)
-        out_console.print(txt.calibration_table(d, f"calibrated {rb.name} → {write}"))
-        for line in txt.parameter_lines(d) + [f"{d['message']}; wrote {write}"]:
-            err.print(line, soft_wrap=True)
+            _emit(d)
+        else:
+            out_console.print(txt.calibration_table(d, f"calibrated {rb.name} → {write}"))
+            for line in txt.parameter_lines(d) + [d["message"], txt.calibration_verdict(d)]:
+                err.print(line, soft_wrap=True)
+        if not d["written"]:
+            sys.exit(1)
     _guard(body)
 
 

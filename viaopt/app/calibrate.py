@@ -13,9 +13,13 @@ OPTION_FLAGS = {"planner": "--sync/--blend-rule", "max_nfev": "--max-nfev", "wor
 
 def run_calibrate(measurements: Path, robot, write: Path, *, cv: str | None = None, params: str | None = None,
                   sync: str | None = None, blend_rule: str | None = None, max_nfev: int = 40, workers: int = 1,
-                  progress: Callable[[str], None] | None = None) -> dict:
+                  progress: Callable[[str], None] | None = None, force: bool = False) -> dict:
     """Fit ``robot``'s drive data to the measured programs, write the calibrated drive file ``write``
     (atomically, only after it loads) and return the ``calibrate`` JSON of docs/json.md.
+
+    The fit is compared with the start file on the same rows (``start`` rows, ``rms`` of both: the
+    residuals the fit weighs, Δt / 2 % and ΔE / 4 %); where it is worse overall nothing is written
+    (``written`` False) unless ``force``.
 
     Parameters
     ----------
@@ -32,10 +36,18 @@ def run_calibrate(measurements: Path, robot, write: Path, *, cv: str | None = No
     opts = CalibrationOptions(parameters=names, planner=planner, cv=cv, max_nfev=max_nfev,
                               workers=workers).validate(names=OPTION_FLAGS)
     res = calibrate(measurements, robot, opts, progress=progress)
-    write_robot_file(robot.source, res, write, measurements, opts)
+    rms = {"start": res.rms("start", opts.time_sigma, opts.energy_sigma),
+           "fit": res.rms("fit", opts.time_sigma, opts.energy_sigma)}
+    if res.cv:
+        rms["cv"] = res.rms("cv", opts.time_sigma, opts.energy_sigma)
+    worse = rms["fit"] > rms["start"]
+    written = force or not worse
+    if written:
+        write_robot_file(robot.source, res, write, measurements, opts)
     return {"parameters": [{"name": p.name, "value": p.value, "start": p.start, "lower": p.lower, "upper": p.upper,
                             "at_bound": p.at_bound, "unit": p.unit, "uncertainty": p.uncertainty,
                             "identified": p.identified} for p in res.parameters],
             "fit": [r.as_dict() for r in res.fit], "cv": [r.as_dict() for r in res.cv],
+            "start": [r.as_dict() for r in res.start], "rms": rms, "improved": not worse, "written": written,
             "not_identified": res.not_identified, "success": res.success, "message": res.message,
-            "robot": robot.name, "out": str(write)}
+            "robot": robot.name, "out": str(write) if written else None}

@@ -207,6 +207,8 @@ class CalibrationResult:
     step_fits : list of list of RowFit
         Every row predicted after each step of :func:`calibrate_in_steps` (one list per step; the last
         is ``fit``): what a later step moved, e.g. the travel times an energy step shifted.
+    start : list of RowFit
+        Every row predicted by the start file: what the fit is to be compared with.
     """
 
     parameters: list[ParameterResult]
@@ -220,6 +222,22 @@ class CalibrationResult:
     nfev: int = 0
     x: np.ndarray = field(default=None, repr=False)
     step_fits: list = field(default_factory=list, repr=False)
+    start: list = field(default_factory=list, repr=False)
+
+    def rms(self, rows: str = "fit", time_sigma: float = 0.02, energy_sigma: float = 0.04) -> float:
+        """One overall figure of ``rows`` (``"fit"``, ``"start"`` or ``"cv"``): the root mean square of
+        ``Δt/time_sigma`` and ``ΔE/energy_sigma`` over the rows (Δ relative; a row not planned counts as a
+        100 % error) [-], the residuals the fit weighs, without its prior."""
+        return rows_rms(getattr(self, rows), time_sigma, energy_sigma)
+
+
+def rows_rms(rows: Sequence["RowFit"], time_sigma: float = 0.02, energy_sigma: float = 0.04) -> float:
+    """:meth:`CalibrationResult.rms` of a list of rows [-] (NaN without rows)."""
+    r = []
+    for f in rows:
+        for e, sigma in ((f.time_error_percent, time_sigma), (f.energy_error_percent, energy_sigma)):
+            r.append((100.0 if e is None else e) / 100.0 / sigma)
+    return float(np.sqrt(np.mean(np.square(r)))) if r else float("nan")
 
 
 # ---------------------------------------------------------------------------------- evaluation
@@ -407,6 +425,8 @@ def calibrate_in_steps(measurements_path: str | Path | Sequence[Measurement], ro
     all_idx = list(range(len(rows)))
     params, not_ident, messages, success, nfev, xs, step_fits = [], [], [], True, 0, [], []
     d, sol, preds = doc, None, None
+    start = _rowfits(rows, all_idx, _predict_rows(ParameterSet(doc, [], {}), path, rows, first.planner, first.dt,
+                                                  np.zeros(0)))
     for k, opts in enumerate(steps):
         label = "fit" if len(steps) == 1 else f"fit, step {k + 1} ({opts.residuals})"
         pset, sol, J, preds, n = _fit(d, path, rows, all_idx, opts, progress, label, report=True)
@@ -440,7 +460,8 @@ def calibrate_in_steps(measurements_path: str | Path | Sequence[Measurement], ro
         cv = [rf for _, rf in sorted(cv, key=lambda c: c[0])]
     x = np.concatenate(xs) if xs else np.zeros(0)
     message = messages[0] if len(messages) == 1 else "; ".join(f"step {k + 1}: {m}" for k, m in enumerate(messages))
-    return CalibrationResult(params, fit, cv, success, message, float(sol.cost), not_ident, d, nfev, x, step_fits)
+    return CalibrationResult(params, fit, cv, success, message, float(sol.cost), not_ident, d, nfev, x, step_fits,
+                             start)
 
 
 def _fit(doc: dict, path: Path, rows, idx: list[int], opts: CalibrationOptions,

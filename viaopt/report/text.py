@@ -156,15 +156,30 @@ def calibration_table(d: dict, title: str) -> Table:
         return "–" if x is None else signed_percent(x)
 
     t = Table(title=title)
-    for col in ("program", "t meas [s]", "Δt fit", "Δt cv", "E meas [J]", "ΔE fit", "ΔE cv"):
+    for col in ("program", "t meas [s]", "Δt start", "Δt fit", "Δt cv", "E meas [J]", "ΔE start", "ΔE fit", "ΔE cv"):
         t.add_column(col, justify="right")
     cvs = d["cv"] or [None] * len(d["fit"])
-    for f, c in zip(d["fit"], cvs):
+    starts = d.get("start") or [None] * len(d["fit"])
+    for f, c, s0 in zip(d["fit"], cvs, starts):
         t.add_row(str(f["program"]).replace("\\", "/").rsplit("/", 1)[-1], f"{f['measured']['travel_time_s']:.3f}",
-                  pct(f["time_error_percent"]), pct(c["time_error_percent"]) if c else "",
-                  f"{f['measured']['energy_J']:.0f}", pct(f["energy_error_percent"]),
+                  pct(s0["time_error_percent"]) if s0 else "", pct(f["time_error_percent"]),
+                  pct(c["time_error_percent"]) if c else "", f"{f['measured']['energy_J']:.0f}",
+                  pct(s0["energy_error_percent"]) if s0 else "", pct(f["energy_error_percent"]),
                   pct(c["energy_error_percent"]) if c else "")
     return t
+
+
+def calibration_verdict(d: dict) -> str:
+    """Whether the fit beat its start, in one line: the overall figures (RMS of Δt/2 % and ΔE/4 %) of the
+    start, the fit and the cross-validation, and what was written."""
+    r = d["rms"]
+    cv = f", held out {r['cv']:.2f}" if "cv" in r else ""
+    head = f"overall (RMS of Δt/2 % and ΔE/4 % over the rows): start {r['start']:.2f}, fit {r['fit']:.2f}{cv}"
+    if d["written"] and d["improved"]:
+        return f"{head}; wrote {d['out']}"
+    if d["written"]:
+        return f"{head}: the fit is worse than its start; written anyway (--force): {d['out']}"
+    return f"{head}: the fit is worse than its start; nothing written (--force writes it)"
 
 
 def parameter_lines(d: dict) -> list[str]:
