@@ -6,7 +6,9 @@ the torque-speed curves, the PTP filter length, and the payload where the contro
 the 13 travel times alone: a travel time depends on the planner alone, so no energy parameter may
 fix a time error.  Step 2 fits the energy parameters (rotor inertias, friction, the constant losses,
 and the payload where the controller plans with its default load instead) to the 13 energies, from
-step 1's file.  Cross-validation runs both steps on three trajectories and predicts the fourth.
+step 1's file.  Where the controller's model holds no friction (``-nf``: ``[controller]
+planning_friction = false``) the rotor inertias move to step 1 and nothing of step 2 reaches the
+planner: the travel times are step 1's.  Cross-validation runs both steps on three trajectories and predicts the fourth.
 
 A thin script over :func:`viaopt.calibrate.calibrate_in_steps`; the optimizer's output is never fitted
 to anything.
@@ -63,7 +65,29 @@ STRUCTURES = {
     # the KR 210 R2700 prime (KSS 8.6): 204 ms filter, slower wrist
     "prime-delay": ("kr210-prime.toml", {}, {}, True),
     "prime-none": ("kr210-prime.toml", {"blend_rule": "none"}, {}, True),
+    # acceleration and deceleration adapted each on its own (policy "phases")
+    "extra-none-phases": ("kr210-extra.toml", {"blend_rule": "none", "policy": "phases"}, {}, True),
+    "extra-delay-phases": ("kr210-extra.toml", {"policy": "phases"}, {}, True),
+    "extra-kinematic-phases": ("kr210-extra.toml", {"blend_rule": "kinematic", "blend_acceleration_limit": False,
+                                                    "policy": "phases"}, {}, True),
+    "extra-none-phases-228": ("kr210-extra.toml", {"blend_rule": "none", "policy": "phases"}, {}, False),
+    "prime-none-phases": ("kr210-prime.toml", {"blend_rule": "none", "policy": "phases"}, {}, True),
+    # the controller's model without friction (planning_friction = false): step 2's friction cannot move
+    # the planner, so the travel times are step 1's; the rotor inertias are then planner parameters
+    "extra-none-nf": ("kr210-extra.toml", {"blend_rule": "none"}, {"planning_friction": False}, True),
+    "extra-none-phases-nf": ("kr210-extra.toml", {"blend_rule": "none", "policy": "phases"},
+                             {"planning_friction": False}, True),
+    "extra-delay-phases-nf": ("kr210-extra.toml", {"policy": "phases"}, {"planning_friction": False}, True),
+    "extra-kinematic-phases-nf": ("kr210-extra.toml", {"blend_rule": "kinematic", "blend_acceleration_limit": False,
+                                                       "policy": "phases"}, {"planning_friction": False}, True),
+    "prime-none-phases-nf": ("kr210-prime.toml", {"blend_rule": "none", "policy": "phases"},
+                             {"planning_friction": False}, True),
+    # time synchronization (each axis its own ramps, all ending together), each setpoint filtered
+    "extra-time-none-nf": ("kr210-extra.toml", {"sync": "time", "blend_rule": "none"}, {"planning_friction": False},
+                           True),
+    "extra-time-delay-nf": ("kr210-extra.toml", {"sync": "time"}, {"planning_friction": False}, True),
 }
+ROTOR = ["rotor_A123", "rotor_A456"]
 
 
 def start_doc(file: str, controller: dict) -> tuple[dict, Path]:
@@ -79,8 +103,12 @@ def steps_of(name: str, max_nfev: int) -> list[CalibrationOptions]:
     """The two steps of a structure."""
     _file, planner, controller, fit_filter = STRUCTURES[name]
     plans_with_payload = controller.get("planning_load", "payload") == "payload"
+    held = controller.get("planning_friction", True) is False  # the planner cannot see step 2's parameters
     step1 = PLANNER + (["ptp_filter"] if fit_filter else []) + (PAYLOAD_PARAMETERS if plans_with_payload else [])
     step2 = ENERGY + ([] if plans_with_payload else PAYLOAD_PARAMETERS)
+    if held:  # the rotor inertias are in the controller's model: the planner's
+        step1 += ROTOR
+        step2 = [p for p in step2 if p not in ROTOR]
     common = {"bounds": BOUNDS, "planner": planner, "cv": "group", "max_nfev": max_nfev}
     return [CalibrationOptions(parameters=step1, residuals="time", **common),
             CalibrationOptions(parameters=step2, residuals="energy", peak_power_limit_W=22000.0, **common)]
@@ -112,6 +140,39 @@ def run(name: str, out: Path, max_nfev: int, measurements: Path) -> dict:
     return result
 
 
+def rows_table(results: list[dict]) -> str:
+    """Per program, the smallest |Δt| and |ΔE| any structure reaches in-sample and held out, and which."""
+    out = ["| program | best in-sample abs Δt (structure) | best LOTO abs Δt (structure) | best in-sample abs ΔE | "
+           "best LOTO abs ΔE |", "|---|---|---|---|---|"]
+    for k, row in enumerate(results[0]["fit"]):
+        def best(part, key, k=k):
+            vals = [(abs(r[part][k][key]), r["structure"]) for r in results if r[part][k][key] is not None]
+            v, name = min(vals) if vals else (float("nan"), "–")
+            return f"{v:.1f} % ({name})"
+        out.append(f"| {Path(row['program']).name} | {best('fit', 'time_error_percent')} | "
+                   f"{best('cv', 'time_error_percent')} | {best('fit', 'energy_error_percent')} | "
+                   f"{best('cv', 'energy_error_percent')} |")
+    return "\n".join(out) + "\n"
+
+
+def limits_table(name: str, out: Path, measurements: Path) -> str:
+    """What binds in every program of a structure's fit on all rows (its ``<out>/<name>.toml``): per motion
+    the limit, the limiting axis and the adaptation, with the model's and the measured travel time."""
+    from viaopt.pipeline import plan_and_evaluate
+    from viaopt.planning.controller import ControllerOptions, ControllerPlanner
+    from viaopt.robot.model import load_robot
+
+    _file, planner, _controller, _ = STRUCTURES[name]
+    robot = load_robot(robot_file=out / f"{name}.toml")
+    pl = ControllerPlanner(ControllerOptions(**planner))
+    lines = ["| program | measured t [s] | model t [s] | per motion: limit / axis / adaptation |", "|---|---|---|---|"]
+    for r in read_measurements(measurements, robot, group_column="group"):
+        res, _ = plan_and_evaluate(robot, pl, r.start, r.motions, 0.004)
+        what = "; ".join(f"{m.limit} A{m.limiting_axis} {m.adaptation}" for m in res.motions)
+        lines.append(f"| {r.program.name} | {r.travel_time_s:.2f} | {res.duration:.3f} | {what} |")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", default=",".join(STRUCTURES))
@@ -120,7 +181,16 @@ def main() -> None:
     ap.add_argument("--measurements", type=Path, default=MEASUREMENTS)
     ap.add_argument("--markdown", action="store_true", help="print the tables of the JSON files in --out")
     ap.add_argument("--parameters", metavar="NAME", help="print the parameter table of one structure's JSON")
+    ap.add_argument("--rows", action="store_true", help="print per program the best |error| of the structures in --out")
+    ap.add_argument("--limits", metavar="NAME", help="print what binds in every program of one structure's fit")
     a = ap.parse_args()
+    if a.limits:
+        sys.stdout.write(limits_table(a.limits, a.out, a.measurements.resolve()))
+        return
+    if a.rows:
+        rs = [json.loads((a.out / f"{n}.json").read_text()) for n in STRUCTURES if (a.out / f"{n}.json").exists()]
+        sys.stdout.write(rows_table(rs))
+        return
     if a.parameters:
         sys.stdout.write(parameter_table(json.loads((a.out / f"{a.parameters}.json").read_text())))
         return
