@@ -269,3 +269,39 @@ def test_report_inertia_objective_reports_the_inertia(tmp_path):
     from viaopt.report.document import INTRO
 
     assert INTRO["inertia"] in html
+
+
+def test_closed_form_path_deviation_is_to_the_polyline():
+    """The same straight path sampled at other points deviates by nothing (the nearest-point distance
+    gave half the spacing); a point 3 mm beside a segment's middle deviates by 3 mm; the arc-length
+    resampling spaces points equally along a path whose samples crowd at its ends."""
+    from viaopt.report.html import polyline_distance
+
+    line = np.column_stack([np.linspace(0.0, 1.0, 11), np.zeros(11), np.zeros(11)])
+    other = np.column_stack([np.linspace(0.03, 0.97, 7), np.zeros(7), np.zeros(7)])
+    assert polyline_distance(other, line) == pytest.approx(0.0, abs=1e-15)
+    assert polyline_distance(np.array([[0.55, 0.003, 0.0]]), line) == pytest.approx(0.003, rel=1e-12)
+    assert polyline_distance(np.array([[1.004, 0.0, 0.0]]), line) == pytest.approx(0.004, rel=1e-9)
+
+
+def test_report_energy_via_on_the_initial_line_reports_no_deviation(tmp_path):
+    """T1's initial motion moves A2 alone; a via-point on its joint line, blended, keeps the TCP on
+    the initial path: the report's deviation stays below 5 mm (it was 39.5 mm with time-spaced points
+    and nearest-point distances)."""
+    import dataclasses
+
+    from viaopt.app.figures import tcp_path
+    from viaopt.report.html import path_deviation_m
+    from viaopt.robot import load_robot
+
+    robot = load_robot("kr210")
+    s = np.linspace(0.0, 1.0, 400) ** 3  # crowded at the start, as time samples of a slow start are
+    qa, qb = np.radians([0, -5, 0, 0, 0, 0.0]), np.radians([0, -140, 0, 0, 0, 0.0])
+    initial = tcp_path(robot, qa + s[:, None] * (qb - qa))
+    steps = np.diff(initial, axis=0)
+    assert np.ptp(np.linalg.norm(steps, axis=1)) < 1e-3 * np.linalg.norm(steps, axis=1).mean() + 1e-4
+    s2 = 0.5 - 0.5 * np.cos(np.pi * np.linspace(0.0, 1.0, 900))  # another time law, as dense as 4 ms samples
+    optimized = tcp_path(robot, qa + s2[:, None] * (qb - qa))
+    _, _, m = _figures_of(tmp_path, WAIT_PROGRAM)
+    m = dataclasses.replace(m, tcp_initial=initial, tcp_optimized=optimized)
+    assert path_deviation_m(m) < 0.005

@@ -9,8 +9,23 @@ from ..report.html import MotionFigures
 from ..robot import dynamics as dyn
 from .evaluate import ProgramEvaluation
 
-#: TCP points per motion in the 3-D path figure
-TCP_POINTS = 150
+#: TCP points per motion in the 3-D path figure, equally spaced along the path
+TCP_POINTS = 400
+
+
+def tcp_path(robot, q: np.ndarray, points: int = TCP_POINTS) -> np.ndarray:
+    """The TCP path [m], (≤ points, 3), of the joint samples q (N, n) [rad], resampled at equal arc
+    length (the samples are equal in time, so they crowd where the TCP is slow and thin out where it is
+    fast); the first and last sample kept, a path at rest one point."""
+    tcp = dyn.frame_positions(robot, q)
+    if len(tcp) < 2:
+        return tcp
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(tcp, axis=0), axis=1))]
+    if arc[-1] <= 0.0:
+        return tcp[:1]
+    keep = np.r_[True, np.diff(arc) > 0.0]  # the interpolation needs rising arc lengths
+    at = np.linspace(0.0, arc[-1], min(points, int(keep.sum())))
+    return np.column_stack([np.interp(at, arc[keep], tcp[keep, k]) for k in range(3)])
 
 
 def _window(ev: ProgramEvaluation, first: int, last: int, t_thr: float, P_hold_W: float, robot) -> tuple[dict, np.ndarray]:
@@ -18,8 +33,7 @@ def _window(ev: ProgramEvaluation, first: int, last: int, t_thr: float, P_hold_W
     s, en = chain.samples, chain.energy
     t, e, _ = ev.window(first, last)
     idx = np.flatnonzero(sel)
-    pick = idx[np.unique(np.linspace(0, idx.size - 1, min(TCP_POINTS, idx.size)).round().astype(int))]
-    tcp = dyn.frame_positions(robot, s.q[pick])
+    tcp = tcp_path(robot, s.q[idx])
     d = {"t": s.t[sel] - t_start, "p_grid": en.p_grid[sel], "p_r": en.p_r[sel], "phase": s.phase[sel],
          "tau": s.tau[sel], "qd": s.qd[sel], "q_start": s.q[idx[0]], "q_end": s.q[idx[-1]],
          "travel_time_s": t, "energy_J": e,

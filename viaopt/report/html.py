@@ -218,11 +218,27 @@ def _equal_3d(ax, points: np.ndarray) -> None:
 
 
 def path_deviation_m(m: MotionFigures) -> float:
-    """Largest distance of the optimized TCP path from the initial one [m] (point to nearest point)."""
-    a, b = m.tcp_initial, m.tcp_optimized
+    """Largest distance of the optimized TCP path from the initial one [m]: of every point of the
+    optimized path to the initial path as a polyline (its nearest segment, not its nearest point, so
+    that the same path sampled elsewhere deviates by nothing)."""
+    return polyline_distance(m.tcp_optimized, m.tcp_initial)
+
+
+def polyline_distance(points: np.ndarray, line: np.ndarray) -> float:
+    """The largest distance [m] of ``points`` (N, 3) from the polyline ``line`` (M, 3) (0 without points)."""
+    b, a = np.asarray(points, float), np.asarray(line, float)
     if not len(a) or not len(b):
         return 0.0
-    return float(np.max(np.min(np.linalg.norm(b[:, None, :] - a[None, :, :], axis=2), axis=1)))
+    if len(a) == 1:
+        return float(np.linalg.norm(b - a[0], axis=1).max())
+    p0, d = a[:-1], np.diff(a, axis=0)  # segments (M−1, 3)
+    dd = np.einsum("ij,ij->i", d, d)
+    rel = b[:, None, :] - p0[None, :, :]  # (N, M−1, 3)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = np.where(dd > 0.0, np.einsum("nij,ij->ni", rel, d) / dd, 0.0)
+    u = np.clip(u, 0.0, 1.0)
+    gap = rel - u[:, :, None] * d[None, :, :]
+    return float(np.sqrt(np.einsum("nij,nij->ni", gap, gap).min(axis=1)).max())
 
 
 def fig_tcp(m: MotionFigures):
