@@ -30,10 +30,10 @@ def _table(path: Path, rows) -> Path:
     return path
 
 
-def _synthesize(tmp_path, kr210, names, x_true, programs, noise=(0.0, 0.0), seed=1):
-    """A measurement table of `programs` as the robot with parameters x_true predicts them, plus
-    relative Gaussian noise (time, energy)."""
-    doc = tomllib.loads(START.read_text())
+def _synthesize(tmp_path, kr210, names, x_true, programs, noise=(0.0, 0.0), seed=1, doc=None):
+    """A measurement table of `programs` as the robot (the start file, or ``doc``) with parameters x_true
+    predicts them, plus relative Gaussian noise (time, energy)."""
+    doc = tomllib.loads(START.read_text()) if doc is None else doc
     pset = ParameterSet(doc, names)
     dummy = _table(tmp_path / "dummy.csv", [(PAPER / p, 1.0, 1.0, p[:2]) for p in programs])
     rows = read_measurements(dummy, kr210)
@@ -252,14 +252,21 @@ def test_identifiability_two_steps_recover_the_filter_and_torque_from_times_then
     the steps' parameters in order."""
     from viaopt.calibrate import calibrate_in_steps
 
+    from viaopt.robot.model import robot_from_dict
+
+    doc = tomllib.loads(START.read_text())
+    doc["controller"] = {"ptp_filter_ms": 100.0}  # the start: a 100 ms filter
+    start_robot = robot_from_dict(doc, START)
     names = ["ptp_filter", "motor_A2", "P_l_DC"]
-    x_true = [0.2, np.log(1.15), np.log(1.25)]  # the filter's coordinate in s
-    table = _synthesize(tmp_path, kr210, names, x_true, ["T1_init.src", "T2_init.src", "T3_init.src"])
+    x_true = [0.1, np.log(1.15), np.log(1.25)]  # the filter's coordinate in s: 100 + 100 ms
+    table = _synthesize(tmp_path, kr210, names, x_true, ["T1_init.src", "T2_init.src", "T3_init.src"], doc=doc)
     # a weak prior (σ = 5 on the coordinates: ×e^5, 5 s), so that noise-free data recover the truth
     steps = [CalibrationOptions(parameters=["ptp_filter", "motor_A2"], residuals="time", workers=1, max_nfev=30,
                                 prior_sigma=5.0),
              CalibrationOptions(parameters=["P_l_DC"], residuals="energy", workers=1, max_nfev=30, prior_sigma=5.0)]
-    res = calibrate_in_steps(table, kr210, steps)
+    res = calibrate_in_steps(table, start_robot, steps, robot_doc=doc)
+    with pytest.raises(InputError, match="no PTP filter"):  # a start without a filter is refused
+        calibrate_in_steps(table, kr210, steps)
     assert [p.name for p in res.parameters] == ["ptp_filter", "motor_A2", "P_l_DC"]
     got = {p.name: p.value for p in res.parameters}
     start = tomllib.loads(START.read_text())

@@ -215,7 +215,9 @@ def test_closed_form_phases_with_time_synchronization_is_refused(pendulum):
     (50, [120, 10], [120, 0], [90, 90], 45 / 120), (100, [120, 10], [120, 0], [90, 90], 0.5),
     (20, [60, 10], [60, 0], [90, 90], 18 / 60), (50, [30, 80], [80, 0], [90, 45], 22.5 / 80),
     # at most half of the next motion (here 40° against 120°)
-    (100, [120, 0], [40, 0], [90, 90], 20 / 120)])
+    (100, [120, 0], [40, 0], [90, 90], 20 / 120),
+    # a still axis with no approximation distance does not count; a moving one allows no blend
+    (50, [120, 0], [120, 0], [90, 0], 45 / 120), (50, [120, 10], [120, 0], [90, 0], 0.0)])
 def test_closed_form_approximation_share(cptp, dq_deg, next_deg, apo_deg, share):
     """The blend's earliest start by hand: the share of this motion left to go when the next starts."""
     from viaopt.planning.controller import approximation_share
@@ -252,3 +254,16 @@ def test_property_phases_adaptation_scales_each_part_to_the_target():
     assert dyn.torque_ratio(robot, st.tau, st.gear, qd).max() <= 0.995 + 2e-3
     with pytest.raises(PlanningError, match="filter"):
         ControllerPlanner(policy="phases").plan(robot, q_a, [motion(q_b)])
+
+
+def test_closed_form_zero_approximation_distance_is_an_exact_stop(pendulum):
+    """$APO_DIS_PTP = 0 on the moving axis: C_PTP gives no blend, the program lasts two exact stops."""
+    import dataclasses
+
+    from viaopt.planning import motion, plan
+
+    robot = dataclasses.replace(pendulum, apo_dis_ptp_rad=(0.0,))
+    q1, q2 = np.radians([20.0]), np.radians([40.0])
+    one = plan(pendulum, np.zeros(1), [motion(q1)], policy="none").duration
+    res = plan(robot, np.zeros(1), [motion(q1, approximate=True, cptp=100), motion(q2)], policy="none")
+    assert res.duration == pytest.approx(2 * one, rel=1e-12) and res.motions[0].blend_overlap_s == 0.0

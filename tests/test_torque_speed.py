@@ -127,3 +127,65 @@ def test_comparison_planner_without_friction_in_its_model():
     assert abs(got.duration - plan(base, q_a, motions).duration) > 1e-4
     np.testing.assert_array_equal(robot.friction()[0], base.friction()[0])
     assert robot.planning_robot().friction()[0].max() == 0.0
+
+
+def test_comparison_energy_is_of_the_carried_load_when_the_planning_load_differs():
+    """With a planning load the plan's line tables are the planning model's: the evaluation must not
+    use them.  The evaluated gear torques equal RNEA on the carried robot at every sample (they were
+    the 20 kg planning model's on the straight parts)."""
+    from viaopt.energy import evaluate_trajectory
+    from viaopt.robot.model import Payload
+
+    base = load_robot("kr210")
+    robot = dataclasses.replace(base, planning_payload=Payload(20.0, (0.1, 0.0, 0.0), ((0.1, 0, 0), (0, 0.1, 0),
+                                                                                       (0, 0, 0.1))))
+    q_a, q_b = np.radians([0, -5, 0, 0, 0, 0.0]), np.radians([0, -140, 0, 0, 0, 0.0])
+    res = plan(robot, q_a, [motion(q_b)])
+    ev = evaluate_trajectory(robot, res.trajectory)
+    s = ev.samples
+    np.testing.assert_allclose(s.gear, dyn.gear_torques(robot, s.q, s.qd, s.qdd), rtol=0, atol=1e-6)
+
+
+def test_comparison_reported_torque_ratio_uses_the_falling_limits():
+    """On a robot with torque–speed curves the evaluation's peak torque ratio is taken against the
+    limit at each sample's speed (the planner's), not the constant peak."""
+    from viaopt.energy import evaluate_trajectory
+
+    robot = _with_curves(load_robot("kr210"), CURVES)
+    q_a, q_b = np.radians([0, -5, 0, 0, 0, 0.0]), np.radians([0, -140, 0, 0, 0, 0.0])
+    ev = evaluate_trajectory(robot, plan(robot, q_a, [motion(q_b)]).trajectory)
+    s = ev.samples
+    assert ev.max_torque_ratio == float(dyn.torque_ratio(robot, s.tau, s.gear, s.qd).max())
+    assert ev.max_torque_ratio > float(dyn.torque_ratio(robot, s.tau, s.gear).max()) + 1e-3
+
+
+def test_property_filtered_adaptation_is_no_slower_than_the_best_time_stretch():
+    """With a filter the time stretch's duration is λ T_setpoint + T_f, not λ T: the adaptation must
+    still find the stretch where it is the faster admissible profile.  On 150 random lines of the
+    KR 210-like robot with filters of 100–600 ms, the planned segment is never slower than the least
+    admissible stretch found independently by bisection on the fast ratio."""
+    from viaopt.planning.controller import ControllerPlanner, _LineRatio
+    from viaopt.planning.profiles import filtered_trapezoid
+
+    robot = load_robot("kr210")
+    rng = np.random.default_rng(7)
+    lo, hi = robot.q_min * 0.8, robot.q_max * 0.8
+    for _ in range(150):
+        flt = float(rng.uniform(0.1, 0.6))
+        pl = ControllerPlanner(ptp_filter_s=flt)
+        q_a, q_b = rng.uniform(lo, hi), rng.uniform(lo, hi)
+        seg = pl.plan_segment(robot, q_a, q_b, 100.0, 100.0)
+        if seg.adaptation == "none":
+            continue
+        dq = q_b - q_a
+        adq = np.abs(dq)
+        V, A = float((robot.v_max / adq).min()), float((robot.a_max / adq).min())
+        fast = _LineRatio(robot, dq, pl._line_coefficients(robot, q_a, dq), V, A, 1.0, 12, 40, None, flt)
+        a, b = 1.0, 64.0
+        if fast.time(b)[0] > pl.options.torque_target:
+            continue
+        for _ in range(60):
+            m = 0.5 * (a + b)
+            a, b = (m, b) if fast.time(m)[0] > pl.options.torque_target else (a, m)
+        stretch = filtered_trapezoid(1.0, V / b, A / b**2, flt).duration
+        assert seg.profile.duration <= stretch + 1e-9

@@ -170,7 +170,7 @@ def evaluate_program(program: LoadedProgram, robot, planner, dt: float = DEFAULT
         plans.append(plan)
         evals.append(ev)
         s = ev.samples
-        ratio = dyn.torque_ratio(robot, s.tau, s.gear)
+        ratio = dyn.torque_ratio(robot, s.tau, s.gear, s.qd)
         for pm, (t0, t1, rep) in zip(chain.motions, _motion_windows(plan, chain.motions)):
             sel = _in_window(s.t, t0, t1)
             e = _window_energy(ev, sel, robot.energy)

@@ -400,8 +400,9 @@ def calibrate_in_steps(measurements_path: str | Path | Sequence[Measurement], ro
     measurements_path, robot, progress, robot_doc
         As for :func:`calibrate`.
     steps : sequence of CalibrationOptions
-        One per step (each checked by :meth:`CalibrationOptions.validate`); ``workers`` and ``cv`` are
-        the first step's.
+        One per step (each checked by :meth:`CalibrationOptions.validate`); ``cv`` is the first step's,
+        and the start file's rows (``start``) are predicted with the first step's ``planner`` and ``dt``
+        (give every step the same planner: the structure being identified).
 
     Returns
     -------

@@ -20,8 +20,8 @@ viscous    viscous_Nms                            ln(factor)             × 0.2 
 Robot-wide: ``payload_mass`` (× 0.8 … 1.2), ``payload_com_x|y|z`` [m] (additive, −0.2 … +0.5 m on
 x, ±0.3 m on y/z), ``payload_inertia`` (× 0.3 … 5 on the box or inertia tensor), ``cb_force`` (× 0.7
 … 1.3 on the counterbalance F0 and k), ``P_l_grid``, ``P_l_DC``, ``P_brk`` (× 0.3 … 3), ``ptp_filter``
-(the PTP setpoint filter length, 0 … 500 ms: ``[controller] ptp_filter_ms`` or the machine data's
-``DEF_FLT_PTP``, additive).
+(the PTP setpoint filter length, 1 … 500 ms: ``[controller] ptp_filter_ms`` or the machine data's
+``DEF_FLT_PTP``, additive; the start file must have a filter).
 
 Factors act on the *start* file's values, so the prior pull is a pull of the internal
 coordinate towards 0.  Bounds are physical plausibility ranges around a data-sheet-class start
@@ -61,8 +61,9 @@ GLOBAL = {
     "P_l_DC": (("energy", "P_l_DC_W"), "log", 0.3, 3.0),
     "P_brk": (("energy", "P_brk_W"), "log", 0.3, 3.0),
     # the PTP setpoint filter length [ms], absolute bounds: [controller] ptp_filter_ms or the machine
-    # data's $DEF_FLT_PTP (0 where the file has neither: no filter at the start)
-    "ptp_filter": (("controller", "*filter"), "abs", 0.0, 500.0),
+    # data's $DEF_FLT_PTP; the start file must have a filter (without one the planner plans jerk-limited
+    # double S profiles, with one filtered trapezoids: the travel time jumps between the two)
+    "ptp_filter": (("controller", "*filter"), "abs", 1.0, 500.0),
 }
 _AXIS_RE = re.compile(r"^(vel|acc|jerk|motor|gear|rotor|coulomb|viscous)_A([1-9]+)$")
 
@@ -198,7 +199,11 @@ class ParameterSet:
         if path[1] == "*filter":
             if "DEF_FLT_PTP" in d.get("machine_data", {}):
                 return [("machine_data", "DEF_FLT_PTP")]
-            d.setdefault("controller", {}).setdefault("ptp_filter_ms", 0.0)
+            if not d.get("controller", {}).get("ptp_filter_ms"):
+                raise InputError(f"parameter {name!r}: the start file has no PTP filter ([controller] ptp_filter_ms "
+                                 "or machine_data.DEF_FLT_PTP > 0): without one the planner plans jerk-limited "
+                                 "profiles, with one filtered trapezoids, and the travel time jumps between the two; "
+                                 "give the start file a filter (e.g. ptp_filter_ms = 200)")
             return [("controller", "ptp_filter_ms")]
         if path[1] not in d[path[0]]:
             if path[1] == "com_m":

@@ -122,6 +122,8 @@ def evaluate_trajectory(robot: Robot, trajectory, dt: float = 0.004, t_thr: floa
     """
     smp = sample_dynamics(robot, trajectory, dt, times, temperature_C)
     p_mech, peak = dyn.bus_power_and_peak(robot, smp.tau, smp.omega, smp.gear)
+    if dyn.robot_has_torque_speed_curves(robot):  # the peak against the limits at each sample's speed
+        peak = float(dyn.torque_ratio(robot, smp.tau, smp.gear, smp.qd).max()) if smp.t.size else 0.0
     p_dc = p_mech + robot.copper_loss(smp.tau)
     en = grid_energy(smp.t, p_dc, robot.energy, smp.phase)
     T = float(trajectory.duration)

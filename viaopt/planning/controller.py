@@ -437,7 +437,11 @@ class ControllerPlanner:
         (:meth:`Robot.planning_robot`: the entered load data, or the controller's default load), which
         may differ from the load the robot carries (what its energy is evaluated with)."""
         check_motions(start, motions)
+        carried = robot
         robot = robot.planning_robot()
+        # the line tables are of the planning model: the trajectory keeps them (for its own torques) only
+        # where that is the carried robot's model, else its torques come from RNEA on the carried robot
+        own_tables = robot.model is carried.model
         q = np.asarray(start, dtype=float)
         plans: list[_SegPlan] = []
         for k, m in enumerate(motions):
@@ -460,7 +464,7 @@ class ControllerPlanner:
             if p.profile is None:  # zero-length motion
                 seg_end = t
             else:
-                segs.append(Segment(p.q_a, p.dq, p.profile, t, k, p.coeffs))
+                segs.append(Segment(p.q_a, p.dq, p.profile, t, k, p.coeffs if own_tables else None))
                 seg_end = t + p.profile.duration
             last_active_end = max(last_active_end, seg_end)
             nxt = plans[k + 1] if k + 1 < len(motions) else None
@@ -475,6 +479,9 @@ class ControllerPlanner:
             if not (1.0 <= m.cptp_percent <= 100.0):
                 raise PlanningError(f"$APO.CPTP = {m.cptp_percent:g} %: must be in [1, 100]")
             r = approximation_share(p.dq, nxt.dq, m.cptp_percent, robot.apo_dis_ptp_rad)
+            if r <= 0.0:  # no approximation distance: an exact stop
+                t = max(seg_end, last_active_end)
+                continue
             t_b = t + p.profile.setpoint_time_at_position(1.0 - r)
             nm = motions[k + 1]
             vlim = robot.v_max * np.maximum(m.vel_percent, nm.vel_percent) / 100.0 * (1 + 1e-9)
@@ -517,14 +524,18 @@ def approximation_share(dq: np.ndarray, dq_next: np.ndarray, cptp_percent: float
     cptp_percent : float
         ``$APO.CPTP`` of this motion [%], in [1, 100].
     apo_dis_rad : sequence of float or None
-        ``$APO_DIS_PTP`` per axis [rad] (> 0).
+        ``$APO_DIS_PTP`` per axis [rad] (≥ 0; a moving axis with 0 allows no approximation: share 0).
     """
     lead_this = float(np.abs(dq).max())
     lead_next = float(np.abs(dq_next).max())
     if apo_dis_rad is None:
         share = cptp_percent / 200.0
     else:
-        rel = float((np.abs(dq) / np.asarray(apo_dis_rad, dtype=float)).max())  # distance in $APO_DIS_PTP
+        moving = np.abs(dq) > 0.0
+        apo = np.asarray(apo_dis_rad, dtype=float)[moving]
+        if not (apo > 0.0).all():  # a moving axis allowing no approximation distance
+            return 0.0
+        rel = float((np.abs(dq)[moving] / apo).max())  # distance in $APO_DIS_PTP
         share = min(cptp_percent / 100.0 / rel, 0.5)
     return min(share, 0.5 * lead_next / lead_this)
 
@@ -987,7 +998,9 @@ def _adapt(base, with_acc_scale, acc_violation, time_violation, axis: int, acc_r
 
     # only worth solving if the stretch that matches the acceleration-scale duration is admissible
     # (then the time-scale root is at least as fast); velocity terms make it the faster one
-    lam_match = candidates[0][1].duration / base.duration if candidates else None
+    # the stretch whose setpoint lasts as long as the acceleration-scaled one's (a filter's length does
+    # not stretch: setpoint durations, which are the durations without a filter)
+    lam_match = candidates[0][1].setpoint_duration / base.setpoint_duration if candidates else None
     if lam_match is None or time_violation(lam_match) <= 0:
         lam_hi = lam_match if lam_match is not None else 2.0
         while time_violation(lam_hi) > 0 and lam_hi < 1e4:

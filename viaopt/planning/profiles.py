@@ -71,6 +71,11 @@ class Profile:
         """Phase boundary times, shape (8,), from 0 to ``duration`` [s]."""
         return self._state()[0]
 
+    @property
+    def setpoint_duration(self) -> float:
+        """The planner's setpoint's duration [s]: ``duration`` (no filter between setpoint and motion)."""
+        return self.duration
+
     def _state(self):
         """Per-phase start states, cached: ``(tb, j, p0, v0, a0)`` with ``tb`` (8,) the phase
         boundaries [s] and ``j``, ``p0``, ``v0``, ``a0`` (7,) each phase's jerk and its position,
@@ -285,7 +290,8 @@ def filtered_trapezoid(distance: float, V: float, A: float, filter_s: float, axi
             jerks[k] = sum(j for t, j in zip(steps, jumps) if t <= mid < t + filter_s)
     # the ramps give the same acceleration on either side of a tie in the bounds: its phase has no length
     prof = FilteredProfile(distance=float(distance), durations=durations, jerk=float(np.abs(jerks).max()),
-                           v_peak=0.0, a_peak=0.0, limits=(float(V), float(A), float(A / filter_s)), jerks=jerks,
+                           v_peak=0.0, a_peak=0.0, limits=(float(V), float(A), float(max(A, D) / filter_s)),
+                           jerks=jerks,
                            filter_s=float(filter_s), setpoint=(float(Ta), float(Tc), float(A), float(Td), float(D)))
     tb, _, _, v0, a0 = prof._state()
     # the peak velocity where the filtered acceleration crosses zero (piecewise linear: inside one phase)
@@ -431,6 +437,11 @@ class TimeSyncProfile:
     def durations(self) -> np.ndarray:
         """Phase durations of the leading axis' profile."""
         return self.profiles[self.lead].durations
+
+    @property
+    def setpoint_duration(self) -> float:
+        """The leading axis' setpoint's duration [s] (:attr:`Profile.setpoint_duration`)."""
+        return self.profiles[self.lead].setpoint_duration
 
     @property
     def boundaries(self) -> np.ndarray:
