@@ -36,6 +36,20 @@ def test_cli_robots_json():
     assert "PTP filter 228 ms, $APO_DIS_PTP 90/90/90/90/90/90 deg, plans with the payload, motor limits fall" in text
 
 
+def test_cli_robots_name_shows_one_robot_in_full():
+    """`viaopt robots NAME`: that robot alone, with jerk, rotor inertia, friction and torque-speed curve per
+    axis (the extra's A1 curve from $DYN_DAT[423..432]); an unknown name is exit 2."""
+    r = viaopt("robots", "kr210-extra", "--json")
+    assert r.returncode == 0, r.stderr
+    (d,) = json.loads(r.stdout)["robots"]
+    a1 = d["axes"][0]
+    assert d["id"] == "kr210-extra" and a1["torque_speed_curve"][0] == [1.33, 5988.1]
+    assert {"max_jerk_deg_s3", "rotor_inertia_kgm2", "coulomb_Nm", "viscous_Nms"} <= set(a1)
+    text = viaopt("robots", "kr210-extra").stdout
+    assert "1.33:5988.1" in text and "jerk [deg/s³]" in text
+    assert viaopt("robots", "kr211").returncode == 2
+
+
 def test_cli_evaluate_json_and_trace(tmp_path):
     r = viaopt("evaluate", "examples/T1.src", "--robot", "kr210", "--json", "--trace", str(tmp_path / "t.csv"))
     assert r.returncode == 0, r.stderr

@@ -117,13 +117,18 @@ PlannerOpt = typer.Option("controller", "--planner", help="controller (KR C4-lik
 
 
 @app.command()
-def robots(robot_file: Optional[Path] = RobotFileOpt, json_out: bool = JsonOpt):
-    """List the robots: the --robot key, axes, limits [deg, deg/s, deg/s²], gears, motor torques [N·m], energy [W]."""
+def robots(name: Optional[str] = typer.Argument(None, help="One built-in robot, in full (jerk, rotor inertia, "
+                                                          "friction, torque-speed curve per axis)."),
+           robot_file: Optional[Path] = RobotFileOpt, json_out: bool = JsonOpt):
+    """List the robots: the --robot key, axes, limits [deg, deg/s, deg/s²], gears, motor torques [N·m], energy [W];
+    with NAME (or --robot-file) one robot in full."""
     def body():
         from .robot import builtin_names, load_robot
 
         if robot_file:
-            rows = [{"id": str(robot_file), **load_robot(robot_file=robot_file).describe()}]
+            rows = [{"id": str(robot_file), **load_robot(robot_file=robot_file).describe(full=True)}]
+        elif name:
+            rows = [{"id": name, **load_robot(name).describe(full=True)}]
         else:
             rows = [{"id": n, **load_robot(n).describe()} for n in builtin_names()]
         if json_out:

@@ -28,12 +28,21 @@ def robots_tables(descriptions: list[dict]) -> list:
     for d in descriptions:
         t = Table(title=f"{d['id']}: {d['name']} — {d['dof']} axes, payload {d['payload_kg']:g} kg "
                         f"(use --robot {d['id']})")
-        for col in ("axis", "min [deg]", "max [deg]", "v max [deg/s]", "a max [deg/s²]", "gear [-]",
-                    "motor τ max [N·m]"):
+        full = "max_jerk_deg_s3" in d["axes"][0] if d["axes"] else False
+        cols = ["axis", "min [deg]", "max [deg]", "v max [deg/s]", "a max [deg/s²]", "gear [-]", "motor τ max [N·m]"]
+        if full:
+            cols += ["gear τ max [N·m]", "jerk [deg/s³]", "rotor J [kg·m²]", "Coulomb [N·m]", "viscous [N·m·s]",
+                     "τ–speed curve [rad/s: N·m]"]
+        for col in cols:
             t.add_column(col, justify="right")
         for a in d["axes"]:
-            t.add_row(a["name"], f"{a['min_deg']:g}", f"{a['max_deg']:g}", f"{a['max_velocity_deg_s']:g}",
-                      f"{a['max_acceleration_deg_s2']:.0f}", f"{a['gear_ratio']:g}", f"{a['max_motor_torque_Nm']:.2f}")
+            row = [a["name"], f"{a['min_deg']:g}", f"{a['max_deg']:g}", f"{a['max_velocity_deg_s']:g}",
+                   f"{a['max_acceleration_deg_s2']:.0f}", f"{a['gear_ratio']:g}", f"{a['max_motor_torque_Nm']:.2f}"]
+            if full:
+                curve = " ".join(f"{w:g}:{tq:g}" for w, tq in a["torque_speed_curve"]) or "–"
+                row += [f"{a['max_gear_torque_Nm']:g}", f"{a['max_jerk_deg_s3']:g}", f"{a['rotor_inertia_kgm2']:.4g}",
+                        f"{a['coulomb_Nm']:.4g}", f"{a['viscous_Nms']:.4g}", curve]
+            t.add_row(*row)
         e = d["energy"]
         out += [t, Text(f"energy: P_l,grid {e['P_l_grid_W']:g} W, P_l,DC {e['P_l_DC_W']:g} W, "
                         f"P_brk {e['P_brk_W']:g} W"), Text(_controller_line(d))]

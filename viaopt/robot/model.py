@@ -442,8 +442,20 @@ class Robot:
                     f"[{math.degrees(a.min_rad):.3f}, {math.degrees(a.max_rad):.3f}] deg"
                 )
 
-    def describe(self) -> dict:
-        """The fields of DESIGN.md's ``viaopt robots --json`` entry (degrees at the edge)."""
+    def describe(self, full: bool = False) -> dict:
+        """The fields of the ``viaopt robots --json`` entry (degrees at the edge); ``full`` adds per axis
+        the jerk [deg/s³], rotor inertia [kg·m²], friction [N·m, N·m·s/rad, motor side] and the
+        torque–speed curve ([rad/s, N·m] points), as ``viaopt robots NAME`` shows one robot."""
+        d = self._describe()
+        if full:
+            for entry, a in zip(d["axes"], self.axes):
+                fc, fv = a.friction_at(None)
+                entry.update(max_jerk_deg_s3=round(math.degrees(a.max_jerk_rad_s3), 6),
+                             rotor_inertia_kgm2=a.rotor_inertia_kgm2, coulomb_Nm=fc, viscous_Nms=fv,
+                             torque_speed_curve=[list(p) for p in a.torque_speed_curve])
+        return d
+
+    def _describe(self) -> dict:
         return {
             "name": self.name,
             "dof": self.dof,
