@@ -22,11 +22,8 @@ rows).  ``--measurements`` takes another table (e.g. T2's other reading of A1).
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -34,15 +31,24 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(HERE))
 
-from structures import MEASUREMENTS, PAYLOAD, markdown, parameter_table, summary  # noqa: E402
+from structures import (  # noqa: E402
+    MEASUREMENTS,
+    add_table_arguments,
+    measured_kinds,
+    print_summary_line,
+    print_tables,
+    progress_of,
+    save_result,
+    saved_results,
+)
+from structures import start_doc as calibration_start  # noqa: E402
 
 from viaopt.calibrate import (  # noqa: E402 - after the path of a checkout without install
     CalibrationOptions,
     calibrate_in_steps,
     read_measurements,
-    write_robot_file,
 )
-from viaopt.robot.model import DATA_DIR, robot_from_dict  # noqa: E402
+from viaopt.robot.model import robot_from_dict  # noqa: E402
 
 #: planner parameters of step 1 (travel times); the payload's are added where the controller plans with it
 PLANNER = ["acc_A1", "acc_A2", "acc_A3", "acc_A456", "motor_A1", "motor_A2", "motor_A3", "motor_A5", "motor_A46"]
@@ -92,9 +98,7 @@ ROTOR = ["rotor_A123", "rotor_A456"]
 
 def start_doc(file: str, controller: dict) -> tuple[dict, Path]:
     """The start drive file with the calibration's 200 kg test load and the structure's [controller]."""
-    path = DATA_DIR / file
-    doc = tomllib.loads(path.read_text())
-    doc["payload"] = dict(PAYLOAD)
+    doc, path = calibration_start(file)
     doc.setdefault("controller", {}).update(controller)
     return doc, path
 
@@ -119,25 +123,13 @@ def run(name: str, out: Path, max_nfev: int, measurements: Path) -> dict:
     doc, path = start_doc(file, controller)
     robot = robot_from_dict(doc, path)
     rows = read_measurements(measurements, robot, group_column="group")
-    with measurements.open() as f:
-        kinds = {str(measurements.parent / r["program"]): r["kind"] for r in csv.DictReader(f)}
     steps = steps_of(name, max_nfev)
     t0 = time.time()
-    res = calibrate_in_steps(rows, robot, steps, robot_doc=doc,
-                             progress=lambda m: print(f"[{name}] {m}", file=sys.stderr, flush=True))
-    fit = [r.as_dict() for r in res.fit]
-    cv = [r.as_dict() for r in res.cv]
-    result = {"structure": name, "start": file, "planner": planner, "controller": controller,
-              "measurements": str(measurements.relative_to(ROOT)) if measurements.is_relative_to(ROOT)
-              else str(measurements), "payload_start": PAYLOAD, "steps": [list(s.parameters) for s in steps],
-              "success": res.success, "message": res.message, "cost": res.cost, "wall_time_s": time.time() - t0,
-              "parameters": [p.__dict__ for p in res.parameters], "not_identified": res.not_identified,
-              "fit": fit, "cv": cv, "fit_summary": summary(fit, kinds), "cv_summary": summary(cv, kinds),
-              "step1_fit": [r.as_dict() for r in res.step_fits[0]]}
-    out.mkdir(parents=True, exist_ok=True)
-    (out / f"{name}.json").write_text(json.dumps(result, indent=1))
-    write_robot_file(path, res, out / f"{name}.toml", measurements, steps[-1])
-    return result
+    res = calibrate_in_steps(rows, robot, steps, robot_doc=doc, progress=progress_of(name))
+    where = str(measurements.relative_to(ROOT)) if measurements.is_relative_to(ROOT) else str(measurements)
+    return save_result(name, res, t0, measured_kinds(measurements), out, path, measurements, steps[-1],
+                       start=file, planner=planner, controller=controller, measurements=where,
+                       steps=[list(s.parameters) for s in steps])
 
 
 def rows_table(results: list[dict]) -> str:
@@ -179,8 +171,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=HERE / "logs-planner")
     ap.add_argument("--max-nfev", type=int, default=25)
     ap.add_argument("--measurements", type=Path, default=MEASUREMENTS)
-    ap.add_argument("--markdown", action="store_true", help="print the tables of the JSON files in --out")
-    ap.add_argument("--parameters", metavar="NAME", help="print the parameter table of one structure's JSON")
+    add_table_arguments(ap)
     ap.add_argument("--rows", action="store_true", help="print per program the best |error| of the structures in --out")
     ap.add_argument("--limits", metavar="NAME", help="print what binds in every program of one structure's fit")
     a = ap.parse_args()
@@ -188,20 +179,12 @@ def main() -> None:
         sys.stdout.write(limits_table(a.limits, a.out, a.measurements.resolve()))
         return
     if a.rows:
-        rs = [json.loads((a.out / f"{n}.json").read_text()) for n in STRUCTURES if (a.out / f"{n}.json").exists()]
-        sys.stdout.write(rows_table(rs))
+        sys.stdout.write(rows_table(saved_results(a.out, STRUCTURES)))
         return
-    if a.parameters:
-        sys.stdout.write(parameter_table(json.loads((a.out / f"{a.parameters}.json").read_text())))
-        return
-    if a.markdown:
-        rs = [json.loads((a.out / f"{n}.json").read_text()) for n in STRUCTURES if (a.out / f"{n}.json").exists()]
-        sys.stdout.write(markdown(rs))
+    if print_tables(a, STRUCTURES):
         return
     for name in a.only.split(","):
-        r = run(name, a.out, a.max_nfev, a.measurements.resolve())
-        print(json.dumps({"structure": name, "fit": r["fit_summary"], "cv": r["cv_summary"],
-                          "wall_time_s": r["wall_time_s"]}), flush=True)
+        print_summary_line(name, run(name, a.out, a.max_nfev, a.measurements.resolve()))
 
 
 if __name__ == "__main__":

@@ -101,33 +101,77 @@ def summary(rows: list[dict], measured_kind: dict[str, str]) -> dict:
             "peak_power_W": max((r["peak_power_W"] or 0.0) for r in rows)}
 
 
+def measured_kinds(measurements: Path) -> dict[str, str]:
+    """Program path → its ``kind`` column (init, energy, time, inertia) of a measurement table."""
+    import csv
+
+    with measurements.open() as f:
+        return {str(measurements.parent / r["program"]): r["kind"] for r in csv.DictReader(f)}
+
+
+def progress_of(name: str):
+    """The fit's progress lines on stderr, tagged with the structure's name."""
+    return lambda m: print(f"[{name}] {m}", file=sys.stderr, flush=True)
+
+
+def save_result(name: str, res, t0: float, kinds: dict, out: Path, path: Path, table: Path, opts,
+                **head) -> dict:
+    """A structure's result: ``head`` (what identifies it), the fit's figures, its in-sample and LOTO rows
+    with their summaries; written as ``<out>/<name>.json`` beside the fitted drive file ``<name>.toml``."""
+    fit = [r.as_dict() for r in res.fit]
+    cv = [r.as_dict() for r in res.cv]
+    result = {"structure": name, **head, "payload_start": PAYLOAD,
+              "success": res.success, "message": res.message, "cost": res.cost, "wall_time_s": time.time() - t0,
+              "parameters": [p.__dict__ for p in res.parameters], "not_identified": res.not_identified,
+              "fit": fit, "cv": cv, "fit_summary": summary(fit, kinds), "cv_summary": summary(cv, kinds)}
+    if len(res.step_fits) > 1:
+        result["step1_fit"] = [r.as_dict() for r in res.step_fits[0]]
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.json").write_text(json.dumps(result, indent=1))
+    write_robot_file(path, res, out / f"{name}.toml", table, opts)
+    return result
+
+
+def saved_results(out: Path, names) -> list[dict]:
+    """The JSON results in ``out`` of the structures ``names`` that have one, in that order."""
+    return [json.loads((out / f"{n}.json").read_text()) for n in names if (out / f"{n}.json").exists()]
+
+
+def add_table_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options every structure script prints its saved tables with."""
+    ap.add_argument("--markdown", action="store_true", help="print the tables of the JSON files in --out")
+    ap.add_argument("--parameters", metavar="NAME", help="print the parameter table of one structure's JSON")
+
+
+def print_tables(a, names) -> bool:
+    """Print what ``--parameters`` or ``--markdown`` asks for from the JSON in ``a.out``; False if neither."""
+    if a.parameters:
+        sys.stdout.write(parameter_table(json.loads((a.out / f"{a.parameters}.json").read_text())))
+        return True
+    if a.markdown:
+        sys.stdout.write(markdown(saved_results(a.out, names)))
+        return True
+    return False
+
+
+def print_summary_line(name: str, r: dict) -> None:
+    """One JSON line of a structure's summaries on stdout."""
+    print(json.dumps({"structure": name, "fit": r["fit_summary"], "cv": r["cv_summary"],
+                      "wall_time_s": r["wall_time_s"]}), flush=True)
+
+
 def run(name: str, out: Path, max_nfev: int) -> dict:
     file, planner = STRUCTURES[name]
     doc, path = start_doc(file)
     robot = robot_from_dict(doc, path)
     rows = read_measurements(MEASUREMENTS, robot, group_column="group")
-    kinds = {}
-    import csv
-
-    with MEASUREMENTS.open() as f:
-        for r in csv.DictReader(f):
-            kinds[str(MEASUREMENTS.parent / r["program"])] = r["kind"]
     names = PARAMETERS + (VEL_PARAMETERS if name.endswith("-vel") else [])
     opts = CalibrationOptions(parameters=names, bounds=BOUNDS, planner=planner, cv="group", max_nfev=max_nfev,
                               peak_power_limit_W=22000.0)
     t0 = time.time()
-    res = calibrate(rows, robot, opts, robot_doc=doc,
-                    progress=lambda m: print(f"[{name}] {m}", file=sys.stderr, flush=True))
-    fit = [r.as_dict() for r in res.fit]
-    cv = [r.as_dict() for r in res.cv]
-    result = {"structure": name, "start": file, "planner": planner, "payload_start": PAYLOAD,
-              "success": res.success, "message": res.message, "cost": res.cost, "wall_time_s": time.time() - t0,
-              "parameters": [p.__dict__ for p in res.parameters], "not_identified": res.not_identified,
-              "fit": fit, "cv": cv, "fit_summary": summary(fit, kinds), "cv_summary": summary(cv, kinds)}
-    out.mkdir(parents=True, exist_ok=True)
-    (out / f"{name}.json").write_text(json.dumps(result, indent=1))
-    write_robot_file(path, res, out / f"{name}.toml", MEASUREMENTS, opts)
-    return result
+    res = calibrate(rows, robot, opts, robot_doc=doc, progress=progress_of(name))
+    return save_result(name, res, t0, measured_kinds(MEASUREMENTS), out, path, MEASUREMENTS, opts,
+                       start=file, planner=planner)
 
 
 def _label(w: str) -> str:
@@ -178,20 +222,12 @@ def main() -> None:
     ap.add_argument("--only", default=",".join(STRUCTURES))
     ap.add_argument("--out", type=Path, default=HERE / "logs")
     ap.add_argument("--max-nfev", type=int, default=25)
-    ap.add_argument("--markdown", action="store_true", help="print the tables of the JSON files in --out")
-    ap.add_argument("--parameters", metavar="NAME", help="print the parameter table of one structure's JSON")
+    add_table_arguments(ap)
     a = ap.parse_args()
-    if a.parameters:
-        sys.stdout.write(parameter_table(json.loads((a.out / f"{a.parameters}.json").read_text())))
-        return
-    if a.markdown:
-        rs = [json.loads((a.out / f"{n}.json").read_text()) for n in STRUCTURES if (a.out / f"{n}.json").exists()]
-        sys.stdout.write(markdown(rs))
+    if print_tables(a, STRUCTURES):
         return
     for name in a.only.split(","):
-        r = run(name, a.out, a.max_nfev)
-        print(json.dumps({"structure": name, "fit": r["fit_summary"], "cv": r["cv_summary"],
-                          "wall_time_s": r["wall_time_s"]}), flush=True)
+        print_summary_line(name, run(name, a.out, a.max_nfev))
 
 
 if __name__ == "__main__":
