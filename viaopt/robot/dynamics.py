@@ -398,7 +398,7 @@ def torque_ratio(robot: Robot, tau, gear, qd=None) -> np.ndarray:
 
 def robot_has_torque_speed_curves(robot: Robot) -> bool:
     """Whether any axis' motor limit falls with speed (``Axis.torque_speed_curve`` not empty)."""
-    return any(a.torque_speed_curve for a in robot.axes)
+    return robot.has_torque_speed_curves
 
 
 def motor_limit_share(robot: Robot, qd) -> np.ndarray:
@@ -412,12 +412,9 @@ def motor_limit_share(robot: Robot, qd) -> np.ndarray:
     (the compiled kernels do not model it; a robot with curves takes their NumPy fallbacks)."""
     w = np.abs(np.asarray(qd, dtype=float))
     out = np.ones_like(w)
-    for i, a in enumerate(robot.axes):
-        curve = a.torque_speed_curve
-        if curve:
-            speeds = np.array([c[0] for c in curve], dtype=float)
-            share = np.array([c[1] for c in curve], dtype=float) / float(curve[0][1])
-            out[..., i] = np.interp(w[..., i], speeds, share)
+    for i, curve in enumerate(robot.torque_speed_shares):
+        if curve is not None:
+            out[..., i] = np.interp(w[..., i], *curve)
     return out
 
 

@@ -321,6 +321,23 @@ class Robot:
         return self._planning_robot
 
     @cached_property
+    def torque_speed_shares(self) -> tuple:
+        """Per axis its torque–speed curve as ``(speeds [rad/s], share of the first point's torque [-])``
+        arrays, or None for an axis without one (built once: the planner's line ratio reads it in its
+        inner loop, :func:`viaopt.robot.dynamics.motor_limit_share`)."""
+        out = []
+        for a in self.axes:
+            c = a.torque_speed_curve
+            out.append(None if not c else (np.array([p[0] for p in c], dtype=float),
+                                           np.array([p[1] for p in c], dtype=float) / float(c[0][1])))
+        return tuple(out)
+
+    @cached_property
+    def has_torque_speed_curves(self) -> bool:
+        """Whether any axis' motor limit falls with speed."""
+        return any(x is not None for x in self.torque_speed_shares)
+
+    @cached_property
     def _planning_robot(self) -> "Robot":
         """The planning robot (see :meth:`planning_robot`): the planning load in the model, and the friction
         zero where the controller's model has none (``planning_friction`` False)."""
